@@ -1,0 +1,5 @@
+from services.features.config import build_parser
+from services.features.service import FeaturesService
+from vservo.runtime import main
+
+raise SystemExit(main(FeaturesService, build_parser()))

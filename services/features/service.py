@@ -1,0 +1,108 @@
+"""Features service: measures the hand tip (Section 4) and the light spot in both images.
+
+Two paths: every streamed stereo frame is measured and the result published (viewers,
+recorder), and a ``measure`` request asks the image server for a frame captured after a
+given instant and answers with its features, which is what a servo cycle's measurement
+function f_ms uses: no race between a motion's end and the frame that measures it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import time
+
+import numpy as np
+
+from protocol.bus import Refusal, RemoteError, RequestTimeout
+from protocol.messages import (
+    CaptureRequest,
+    Features,
+    MeasureRequest,
+    PointFeature,
+    Stamp,
+    StereoFrame,
+)
+from services.features.config import FeaturesConfig
+from services.features.handtip import HandTipDetector
+from services.features.spot import detect_light_spot
+from services.features.types import PointResult
+from vservo.runtime import Service
+
+log = logging.getLogger("vservo.features")
+
+KINDS = ("hand_tip", "light_spot")
+
+
+class FeaturesService(Service):
+    name = "features"
+
+    def __init__(self, args: argparse.Namespace) -> None:
+        super().__init__(args)
+        self.cfg = FeaturesConfig.from_args(args)
+        self.tip = HandTipDetector()
+
+    def setup(self) -> None:
+        self.pub = self.bus.publisher(self.keys.features, "state")
+        if self.cfg.stream:
+            self.bus.subscribe(
+                self.keys.stereo_frames, StereoFrame, self.on_frame, latest_only=True
+            )
+        self.bus.serve(self.keys.features_measure, MeasureRequest, self.on_measure, workers=2)
+
+    def measure(self, frame: StereoFrame, kinds: tuple[str, ...] | list[str]) -> Features:
+        trace = [*frame.header.trace, Stamp(stage="features_rx", stamp_ns=time.time_ns())]
+        points: list[PointFeature] = []
+        for cam, image in enumerate((frame.left, frame.right)):
+            img = image.to_array()
+            if img.ndim != 2:
+                self.bus.count("not_monochrome")
+                img = np.asarray(img[..., 0])
+            for kind in kinds:
+                r: PointResult = (
+                    self.tip.detect(img) if kind == "hand_tip" else detect_light_spot(img)
+                )
+                points.append(
+                    PointFeature(
+                        kind=kind,
+                        camera=cam,
+                        found=r.found,
+                        x_px=r.x_px,
+                        y_px=r.y_px,
+                        confidence=r.confidence,
+                        reason=r.reason[:4000],
+                    )
+                )
+                self.bus.count(f"{kind}_{'found' if r.found else 'missed'}")
+        return Features(
+            header=self.bus.header(stamp_ns=frame.header.stamp_ns, trace=trace, stage="features"),
+            frame_seq=frame.frame_seq,
+            capture_ns=frame.header.stamp_ns,
+            points=points,
+        )
+
+    def on_frame(self, frame: StereoFrame) -> None:
+        self.pub.put(self.measure(frame, KINDS))
+
+    def on_measure(self, req: MeasureRequest) -> Features:
+        bad = [k for k in req.kinds if k not in KINDS]
+        if bad:
+            raise Refusal(
+                f"unknown feature kind(s) {bad}; valid kinds: {', '.join(KINDS)}", "bad_request"
+            )
+        try:
+            frame = self.bus.request(
+                self.keys.stereo_capture,
+                CaptureRequest(
+                    header=self.bus.header(),
+                    not_before_ns=req.not_before_ns,
+                    timeout_s=req.timeout_s,
+                ),
+                StereoFrame,
+                timeout_s=req.timeout_s + 1.0,
+            )
+        except (RemoteError, RequestTimeout) as exc:
+            raise Refusal(f"no frame from the image server: {exc}", "unavailable") from None
+        feats = self.measure(frame, req.kinds)
+        self.pub.put(feats)
+        return feats

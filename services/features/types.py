@@ -1,0 +1,17 @@
+"""Result type shared by the detectors."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class PointResult:
+    """A point found (or honestly not found) in one image, pixel coordinates with (0, 0)
+    at the centre of the top-left pixel."""
+
+    found: bool
+    x_px: float = 0.0
+    y_px: float = 0.0
+    confidence: float = 0.0
+    reason: str = ""

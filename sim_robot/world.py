@@ -1,0 +1,317 @@
+"""The simulated world: one process that steps MuJoCo and publishes the cell's state.
+
+It plays the part of the physical cell and of the motors' own servo loops: the simulated
+drivers send it joint goals (``sim/actuate``), it moves each axis along a minimum-jerk
+trajectory in *simulated* time and holds it with stiff position actuators, so a motion
+takes time and "done" means settled. It publishes
+
+* ``sim/joints``: encoders and optics (for the simulated arm and head drivers),
+* ``sim/scene``: the full ``qpos`` (for the simulated cameras to render from),
+* ``truth/state``: ground truth, for experiments and tests only.
+
+``--time-scale 1`` runs in real time (default); ``--time-scale 0`` runs as fast as the
+machine allows (experiments), idling while nothing moves.
+
+Run: ``python -m sim_robot.world --connect tcp/127.0.0.1:7447 --cell sim``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import threading
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from protocol.bus import Bus, BusConfig
+from protocol.keys import CellKeys
+from protocol.messages import (
+    SimActuate,
+    SimControl,
+    SimJoints,
+    SimScene,
+    TruthCamera,
+    TruthState,
+)
+from sim_robot import names
+from sim_robot.physics import CellPhysics
+from sim_robot.scene import SceneConfig
+from sim_robot.truth import camera_matrices
+from vservo.runtime import base_parser, setup_logging
+
+log = logging.getLogger("vservo.world")
+
+
+def min_jerk(tau: float) -> float:
+    """Position fraction of a rest-to-rest minimum-jerk move at normalised time ``tau``."""
+    t = min(max(tau, 0.0), 1.0)
+    return t * t * t * (10.0 - 15.0 * t + 6.0 * t * t)
+
+
+@dataclass
+class Trajectory:
+    """A rest-to-rest move of a vector of axes, in simulated time."""
+
+    start: np.ndarray
+    goal: np.ndarray
+    t0: float
+    duration: float
+    goal_id: int
+
+    def at(self, t: float) -> np.ndarray:
+        if self.duration <= 0.0:
+            return self.goal.copy()
+        return self.start + (self.goal - self.start) * min_jerk((t - self.t0) / self.duration)
+
+    def running(self, t: float) -> bool:
+        return t < self.t0 + self.duration
+
+
+class World:
+    """Steps the physics, applies goals, publishes state. Thread-safe goal intake."""
+
+    SETTLE_QD = 2e-3
+    """rad/s (or m/s for the gripper): below this an axis whose trajectory ended is settled."""
+
+    def __init__(
+        self,
+        bus: Bus,
+        physics: CellPhysics,
+        time_scale: float = 1.0,
+        publish_hz: float = 100.0,
+        truth_hz: float = 20.0,
+    ) -> None:
+        self.bus = bus
+        self.keys = bus.keys
+        self.ph = physics
+        self.time_scale = time_scale
+        self.publish_period = 1.0 / publish_hz
+        self.truth_period = 1.0 / truth_hz
+        self.lock = threading.Lock()
+        t = float(self.ph.data.time)
+        self.arm = Trajectory(self.ph.arm_q(), self.ph.arm_q(), t, 0.0, 0)
+        self.grip = Trajectory(
+            np.array([self.ph.gripper_width_m()]), np.array([self.ph.gripper_width_m()]), t, 0.0, 0
+        )
+        head = np.array(self.ph.head_q())
+        self.head = Trajectory(head, head, t, 0.0, 0)
+        f = self.ph.cfg.stereo.focal_length_m
+        self.optics = Trajectory(np.array([f, f, 1.4, 1.4]), np.array([f, f, 1.4, 1.4]), t, 0.0, 0)
+        self.wake = threading.Event()
+        self.pub_joints = bus.publisher(self.keys.sim_joints, "state")
+        self.pub_scene = bus.publisher(self.keys.sim_scene, "state")
+        self.pub_truth = bus.publisher(self.keys.truth, "state")
+        bus.subscribe(self.keys.sim_actuate, SimActuate, self.on_actuate)
+        bus.subscribe(self.keys.sim_control, SimControl, self.on_control)
+        self._light: np.ndarray | None = None
+
+    # -------------------------------------------------------------- intake
+
+    def on_actuate(self, msg: SimActuate) -> None:
+        with self.lock:
+            t = float(self.ph.data.time)
+            if msg.arm is not None:
+                self.arm = Trajectory(
+                    self.arm.at(t), np.array(msg.arm.q_rad), t, msg.arm.duration_s, msg.arm.goal_id
+                )
+            if msg.gripper is not None:
+                self.grip = Trajectory(
+                    self.grip.at(t),
+                    np.array([msg.gripper.width_m]),
+                    t,
+                    msg.gripper.duration_s,
+                    msg.gripper.goal_id,
+                )
+            if msg.head is not None:
+                h = msg.head
+                self.head = Trajectory(
+                    self.head.at(t), np.array(h.q_rad), t, h.duration_s, h.goal_id
+                )
+                self.optics = Trajectory(
+                    self.optics.at(t),
+                    np.array([*h.focal_length_m, *h.focus_distance_m]),
+                    t,
+                    h.duration_s,
+                    h.goal_id,
+                )
+        self.wake.set()
+
+    def on_control(self, msg: SimControl) -> None:
+        with self.lock:
+            if msg.reset_home:
+                self.ph.reset_home()
+                t = float(self.ph.data.time)
+                q = self.ph.arm_q()
+                self.arm = Trajectory(q, q, t, 0.0, self.arm.goal_id)
+                head = np.array(self.ph.head_q())
+                self.head = Trajectory(head, head, t, 0.0, self.head.goal_id)
+            if msg.hide_light_spot:
+                self._light = None
+                self.ph.set_light_spot(None)
+            elif msg.light_spot_base_m is not None:
+                self._light = np.array(msg.light_spot_base_m)
+                self.ph.set_light_spot(self._light)
+        self.wake.set()
+
+    # -------------------------------------------------------------- loop
+
+    def _apply(self, t: float) -> None:
+        self.ph.set_arm_targets(self.arm.at(t))
+        self.ph.set_gripper_target(float(self.grip.at(t)[0]))
+        pan, tilt, verg = self.head.at(t)
+        self.ph.set_head_targets(float(pan), float(tilt), float(verg))
+        o = self.optics.at(t)
+        self.ph.set_optics(float(o[0]), float(o[1]))
+
+    def _moving(self, t: float) -> tuple[bool, bool, bool]:
+        arm = self.arm.running(t) or float(np.abs(self.ph.arm_qd()).max()) > self.SETTLE_QD
+        grip = self.grip.running(t) or abs(self.ph.gripper_velocity()) > self.SETTLE_QD
+        head = self.head.running(t) or float(np.abs(self.ph.head_qd()).max()) > self.SETTLE_QD
+        return arm, grip, head
+
+    def _publish(self, truth: bool) -> None:
+        t = float(self.ph.data.time)
+        arm_m, grip_m, head_m = self._moving(t)
+        o = self.optics.at(t)
+        focal = (float(o[0]), float(o[1]))
+        focus = (float(o[2]), float(o[3]))
+        stamp = time.time_ns()
+        hdr = self.bus.header(stamp_ns=stamp)
+        self.pub_joints.put(
+            SimJoints(
+                header=hdr,
+                sim_time_s=t,
+                arm_q_rad=tuple(self.ph.arm_q().tolist()),  # type: ignore[arg-type]
+                arm_qd_rad_s=tuple(self.ph.arm_qd().tolist()),  # type: ignore[arg-type]
+                arm_goal_id=self.arm.goal_id,
+                arm_moving=arm_m,
+                gripper_width_m=self.ph.gripper_width_m(),
+                gripper_goal_id=self.grip.goal_id,
+                gripper_moving=grip_m,
+                head_q_rad=tuple(float(v) for v in self.ph.head_q()),  # type: ignore[arg-type]
+                head_qd_rad_s=tuple(float(v) for v in self.ph.head_qd()),  # type: ignore[arg-type]
+                head_goal_id=self.head.goal_id,
+                head_moving=head_m,
+                focal_length_m=focal,
+                focus_distance_m=focus,
+            )
+        )
+        self.pub_scene.put(
+            SimScene(
+                header=hdr,
+                sim_time_s=t,
+                qpos=self.ph.data.qpos.tolist(),
+                mocap_pos=self.ph.data.mocap_pos.ravel().tolist(),
+                focal_length_m=focal,
+                focus_distance_m=focus,
+            )
+        )
+        if truth:
+            self.pub_truth.put(self.truth(hdr.stamp_ns))
+
+    def truth(self, stamp_ns: int) -> TruthState:
+        cams = []
+        for name in (names.CAM_LEFT, names.CAM_RIGHT):
+            ct = camera_matrices(self.ph.model, self.ph.data, name)
+            cams.append(
+                TruthCamera(
+                    name=name,
+                    P=ct.P.ravel().tolist(),
+                    K=ct.K.ravel().tolist(),
+                    centre_base_m=tuple(ct.C_base_m.tolist()),  # type: ignore[arg-type]
+                    axis_base=tuple(ct.axis_base.tolist()),
+                )
+            )  # type: ignore[arg-type]
+        p, _ = self.ph.hand_tip_pose()
+        cfg = self.ph.cfg
+        return TruthState(
+            header=self.bus.header(stamp_ns=stamp_ns),
+            sim_time_s=float(self.ph.data.time),
+            p_tip_base_m=tuple(p.tolist()),  # type: ignore[arg-type]
+            arm_q_rad=tuple(self.ph.arm_q().tolist()),  # type: ignore[arg-type]
+            cameras=cams,
+            light_spot_base_m=None if self._light is None else tuple(self._light.tolist()),  # type: ignore[arg-type]
+            ws_centre_base_m=tuple(cfg.ws_centre_base_m),  # type: ignore[arg-type]
+            ws_size_m=tuple(cfg.ws_size_m),
+        )  # type: ignore[arg-type]
+
+    def run(self, stop: threading.Event) -> None:
+        dt = float(self.ph.model.opt.timestep)
+        chunk = max(1, round(0.005 / dt))  # 5 ms of simulated time per lock hold
+        wall0 = time.monotonic()
+        sim0 = float(self.ph.data.time)
+        last_pub = last_truth = 0.0
+        was_moving = False
+        while not stop.is_set():
+            with self.lock:
+                t = float(self.ph.data.time)
+                self._apply(t)
+                self.ph.step(chunk)
+                moving = any(self._moving(float(self.ph.data.time)))
+                now = time.monotonic()
+                # Publish on a fixed period, and at once when motion ends, so that a driver
+                # waiting for "settled" is not held back by the period.
+                if now - last_pub >= self.publish_period or moving != was_moving:
+                    truth = now - last_truth >= self.truth_period
+                    self._publish(truth)
+                    last_pub = now
+                    if truth:
+                        last_truth = now
+                was_moving = moving
+            if self.time_scale > 0:
+                # Real time (or scaled): sleep until the wall clock catches up with the sim.
+                ahead = (float(self.ph.data.time) - sim0) / self.time_scale - (
+                    time.monotonic() - wall0
+                )
+                if ahead > 0:
+                    time.sleep(ahead)
+                elif ahead < -0.25:  # fell behind (loaded machine): do not try to catch up
+                    wall0 = time.monotonic()
+                    sim0 = float(self.ph.data.time)
+            elif not moving:
+                # As fast as possible, but a resting cell need not burn a core.
+                self.wake.wait(0.005)
+                self.wake.clear()
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = base_parser("world", "The simulated robot cell (MuJoCo).")
+    p.prog = "python -m sim_robot.world"
+    p.add_argument(
+        "--time-scale",
+        type=float,
+        default=1.0,
+        help="1 = real time, 0 = as fast as possible, 0.5 = half speed",
+    )
+    p.add_argument("--publish-hz", type=float, default=100.0)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    setup_logging("world", args.log_level)
+    if args.time_scale < 0:
+        log.error("--time-scale must be >= 0 (0 = as fast as possible), got %s", args.time_scale)
+        return 2
+    stop = threading.Event()
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    physics = CellPhysics(SceneConfig())
+    physics.reset_home()
+    bus = Bus(BusConfig.from_env(args.connect, args.zenoh_config), CellKeys(args.cell), "world")
+    try:
+        world = World(bus, physics, time_scale=args.time_scale, publish_hz=args.publish_hz)
+        bus.declare_token(bus.keys.alive("world"))
+        log.info("world up on cell %r (time scale %s)", args.cell, args.time_scale)
+        world.run(stop)
+    finally:
+        bus.close()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,3 @@
+from vservo.cli import app
+
+app()

@@ -1,0 +1,247 @@
+"""The ``vservo`` command: bring a cell up, look at it, run jobs on it, run the demo."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from protocol.bus import Bus, BusConfig, RemoteError, RequestTimeout
+from protocol.keys import SERVICES, CellKeys, service_from_key
+from protocol.messages import Health, Ping, ServoStatus
+from vservo.client import CellClient
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    help="vservo: distributed visual servoing (after Pauli). Start with `vservo demo`.",
+)
+console = Console(stderr=True)
+STATE_FILE = Path(".vservo/up.json")
+
+Connect = Annotated[str, typer.Option(help="router endpoint", envvar="VSERVO_CONNECT")]
+CellOpt = Annotated[str, typer.Option(help="cell name (key space)", envvar="VSERVO_CELL")]
+
+
+def _run_dir(base: str, tag: str) -> str:
+    d = os.path.join(base, time.strftime("%Y%m%d-%H%M%S") + f"-{tag}")
+    os.makedirs(d, exist_ok=True)
+    return d
+
+
+def _bus(connect: str, cell: str, sender: str = "cli") -> Bus:
+    return Bus(BusConfig.from_env(connect), CellKeys(cell), sender)
+
+
+@app.command()
+def up(
+    port: Annotated[int, typer.Option(help="router port on 127.0.0.1")] = 7447,
+    cell: CellOpt = "sim",
+    time_scale: Annotated[float, typer.Option(help="1 real time, 0 as fast as possible")] = 1.0,
+    fps: Annotated[float, typer.Option(help="stereo stream rate")] = 10.0,
+    runs: Annotated[str, typer.Option(help="where run directories go")] = "runs",
+) -> None:
+    """Start the cell (router, world, five services, recorder) and stay up until Ctrl-C."""
+    from vservo.launcher import CellLauncher
+
+    run_dir = _run_dir(runs, "up")
+    launcher = CellLauncher(run_dir, port=port, cell=cell, time_scale=time_scale, fps=fps)
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    try:
+        with console.status(f"starting cell {cell!r} on tcp/127.0.0.1:{port} ..."):
+            launcher.start()
+        STATE_FILE.parent.mkdir(exist_ok=True)
+        STATE_FILE.write_text(
+            json.dumps({"pid": os.getpid(), "port": port, "cell": cell, "run_dir": run_dir})
+        )
+        console.print(
+            f"[green]cell {cell!r} up[/] on tcp/127.0.0.1:{port}; logs and recording"
+            f" in {run_dir}. `vservo status` to look, Ctrl-C or `vservo down` to stop."
+        )
+        launcher.on_exit = lambda ev: console.print(
+            f"[red]{ev.name} exited with code {ev.returncode}[/]; see {run_dir}/{ev.name}.log"
+        )
+        stop.wait()
+    finally:
+        console.print("stopping ...")
+        launcher.stop()
+        if STATE_FILE.exists():
+            STATE_FILE.unlink()
+        console.print(
+            f"stopped. Recording: {run_dir}/recording.rrd (open: rerun {run_dir}/recording.rrd)"
+        )
+
+
+@app.command()
+def down() -> None:
+    """Stop the cell started by `vservo up` in this directory."""
+    if not STATE_FILE.exists():
+        console.print("no cell is up from this directory (no .vservo/up.json)")
+        raise typer.Exit(1)
+    st = json.loads(STATE_FILE.read_text())
+    try:
+        os.kill(st["pid"], signal.SIGTERM)
+    except ProcessLookupError:
+        console.print(f"launcher pid {st['pid']} is gone; removing the stale state file")
+        STATE_FILE.unlink()
+        raise typer.Exit(1) from None
+    for _ in range(150):
+        try:
+            os.kill(st["pid"], 0)
+        except ProcessLookupError:
+            console.print("cell stopped")
+            return
+        time.sleep(0.1)
+    console.print(f"[red]launcher {st['pid']} still running after 15 s[/]")
+    raise typer.Exit(1)
+
+
+def _status(bus: Bus) -> list[dict[str, Any]]:
+    keys = bus.keys
+    alive = {service_from_key(k) for k in bus.alive(keys.alive_all, 1.0)}
+    health = {
+        h.service: h
+        for h in bus.request_all(keys.health_all, Ping(header=bus.header()), Health, timeout_s=1.0)
+    }
+    rows = []
+    for name in (*SERVICES, "world", *sorted(alive - set(SERVICES) - {"world"})):
+        h = health.get(name)
+        bad = sum(v for k, v in (h.counters.items() if h else []) if "bad" in k or "error" in k)
+        rows.append(
+            {
+                "service": name,
+                "alive": name in alive,
+                "pid": h.pid if h else None,
+                "version": h.version if h else "",
+                "health": h.status if h else "",
+                "uptime_s": round(h.uptime_s, 1) if h else None,
+                "errors": bad,
+                "message": h.message if h else "",
+            }
+        )
+    return rows
+
+
+@app.command()
+def status(
+    connect: Connect = "tcp/127.0.0.1:7447",
+    cell: CellOpt = "sim",
+    as_json: Annotated[bool, typer.Option("--json")] = False,
+) -> None:
+    """List the cell's services: alive (liveliness token), pid, version, health."""
+    with _bus(connect, cell) as bus:
+        rows = _status(bus)
+    if as_json:
+        print(json.dumps(rows, indent=1))
+        return
+    t = Table(title=f"cell {cell!r} via {connect}")
+    for col in ("service", "alive", "pid", "version", "health", "uptime s", "refused", "message"):
+        t.add_column(col)
+    for r in rows:
+        t.add_row(
+            r["service"],
+            "[green]yes[/]" if r["alive"] else "[red]no[/]",
+            str(r["pid"] or "-"),
+            r["version"],
+            r["health"],
+            str(r["uptime_s"] or "-"),
+            str(r["errors"]),
+            r["message"],
+        )
+    Console().print(t)
+    if not all(r["alive"] for r in rows if r["service"] in SERVICES):
+        raise typer.Exit(1)
+
+
+def _parse_params(items: list[str]) -> dict[str, float | int | str | bool]:
+    out: dict[str, float | int | str | bool] = {}
+    for it in items:
+        if "=" not in it:
+            raise typer.BadParameter(f"parameter {it!r} is not KEY=VALUE")
+        k, v = it.split("=", 1)
+        val: float | int | str | bool
+        try:
+            val = int(v)
+        except ValueError:
+            try:
+                val = float(v)
+            except ValueError:
+                val = {"true": True, "false": False}.get(v.lower(), v)
+        out[k] = val
+    return out
+
+
+def run_job(bus: Bus, job: str, params: dict[str, Any], run_dir: str, total: int | None) -> Any:
+    """Run a controller job with a progress bar fed by its ServoStatus messages."""
+    client = CellClient(bus)
+    with Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("{task.fields[msg]}"),
+        TimeElapsedColumn(),
+        console=console,
+    ) as prog:
+        task = prog.add_task(job, total=total, msg="")
+
+        def on_status(st: ServoStatus) -> None:
+            prog.update(task, completed=st.cycle + (0 if st.done else 1), msg=st.message)
+
+        bus.subscribe(bus.keys.servo_status, ServoStatus, on_status, depth=256)
+        return client.job(job, params, run_dir=os.path.abspath(run_dir))
+
+
+@app.command()
+def run(
+    job: Annotated[str, typer.Argument(help="job name: tour, grid")],
+    param: Annotated[list[str] | None, typer.Option("--param", "-p", help="KEY=VALUE")] = None,
+    connect: Connect = "tcp/127.0.0.1:7447",
+    cell: CellOpt = "sim",
+    runs: str = "runs",
+) -> None:
+    """Run a controller job on a running cell."""
+    params = _parse_params(param or [])
+    run_dir = _run_dir(runs, job)
+    with _bus(connect, cell) as bus:
+        try:
+            reply = run_job(bus, job, params, run_dir, None)
+        except (RemoteError, RequestTimeout) as exc:
+            console.print(f"[red]{exc}[/]")
+            raise typer.Exit(2) from None
+    if not reply.ok:
+        console.print(f"[red]job {job} failed:[/] {reply.message}")
+        raise typer.Exit(1)
+    console.print(f"job {job} done: {reply.summary}; results in {reply.result_path}")
+
+
+@app.command()
+def demo(
+    time_scale: Annotated[float, typer.Option(help="1 real time, 0 fast")] = 1.0,
+    runs: str = "runs",
+    port: Annotated[int, typer.Option(help="router port (0: pick a free one)")] = 0,
+) -> None:
+    """Start everything, tour the working space's corners and centre, report, stop."""
+    from vservo.demo import run_demo
+
+    code = run_demo(runs=runs, time_scale=time_scale, port=port or None, console=console)
+    raise typer.Exit(code)
+
+
+def main() -> None:  # pragma: no cover - console entry point
+    app()
+
+
+if __name__ == "__main__":
+    sys.exit(app())

@@ -1,0 +1,178 @@
+"""A typed client of one cell's services, for the controller, the CLI, experiments, tests.
+
+Every call is a request over the bus with a time-out; a refusal comes back as
+:class:`CommandRejected` with the service's reason, a dead peer as
+:class:`protocol.bus.RequestTimeout`.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from collections.abc import Sequence
+
+import numpy as np
+
+from protocol.bus import Bus
+from protocol.messages import (
+    ArmCommand,
+    ArmState,
+    ArmStateMsg,
+    CaptureRequest,
+    ColourFrame,
+    CommandReply,
+    Features,
+    Gripper,
+    HeadCommand,
+    HeadState,
+    JobReply,
+    JobRequest,
+    MeasureRequest,
+    MoveAbsolute,
+    MoveRelative,
+    StereoFrame,
+    Stop,
+)
+from vservo.errors import VservoError
+from vservo.feed import Latest
+
+
+class CommandRejected(VservoError):
+    """A driver refused a command; ``reply.reason`` says why."""
+
+    def __init__(self, what: str, reply: CommandReply) -> None:
+        self.reply = reply
+        super().__init__(f"{what} rejected: {reply.reason}")
+
+
+class CellClient:
+    def __init__(self, bus: Bus, move_timeout_s: float = 30.0) -> None:
+        self.bus = bus
+        self.keys = bus.keys
+        self.ids = itertools.count(int(time.time() * 1000) % 1_000_000_000)
+        self.move_timeout_s = move_timeout_s
+        self._arm: Latest[ArmStateMsg] | None = None
+
+    # ------------------------------------------------------------ arm
+
+    def arm(
+        self,
+        action: MoveAbsolute | MoveRelative | Gripper | Stop,
+        *,
+        wait: bool = True,
+        speed_scale: float = 1.0,
+        timeout_s: float | None = None,
+    ) -> CommandReply:
+        cmd = ArmCommand(
+            header=self.bus.header(stage="command"),
+            command_id=next(self.ids),
+            action=action,
+            wait=wait,
+            speed_scale=speed_scale,
+        )
+        reply = self.bus.request(
+            self.keys.arm_command, cmd, CommandReply, timeout_s=timeout_s or self.move_timeout_s
+        )
+        if reply.status == "rejected":
+            raise CommandRejected(type(action).__name__, reply)
+        return reply
+
+    def move_to(
+        self,
+        p_tip_base_m: Sequence[float] | np.ndarray,
+        quat_tip_base: Sequence[float] | None = None,
+        **kw: object,
+    ) -> CommandReply:
+        """Move the hand tip to ``p_tip_base_m`` (3,) and (by default) wait until settled."""
+        p = tuple(float(v) for v in p_tip_base_m)
+        q = None if quat_tip_base is None else tuple(float(v) for v in quat_tip_base)
+        return self.arm(MoveAbsolute(p_tip_base_m=p, quat_tip_base=q), **kw)  # type: ignore[arg-type]
+
+    def move_by(self, dp_base_m: Sequence[float] | np.ndarray, **kw: object) -> CommandReply:
+        dp = tuple(float(v) for v in dp_base_m)
+        return self.arm(MoveRelative(dp_base_m=dp), **kw)  # type: ignore[arg-type]
+
+    def gripper(self, width_m: float, **kw: object) -> CommandReply:
+        return self.arm(Gripper(width_m=width_m), **kw)  # type: ignore[arg-type]
+
+    def stop(self) -> CommandReply:
+        return self.arm(Stop(), timeout_s=2.0)
+
+    def arm_state(self, timeout_s: float = 2.0) -> ArmState:
+        """The newest streamed arm state (subscribes on first use)."""
+        if self._arm is None:
+            self._arm = Latest("arm state")
+            self.bus.subscribe(self.keys.arm_state, ArmStateMsg, self._arm.put, latest_only=True)
+        return self._arm.wait_for(lambda m: True, timeout_s).state
+
+    # ------------------------------------------------------------ head
+
+    def head(
+        self,
+        *,
+        pan_rad: float | None = None,
+        tilt_rad: float | None = None,
+        vergence_rad: float | None = None,
+        focal_length_m: tuple[float, float] | None = None,
+        focus_distance_m: tuple[float, float] | None = None,
+        timeout_s: float = 30.0,
+    ) -> CommandReply:
+        cmd = HeadCommand(
+            header=self.bus.header(stage="command"),
+            command_id=next(self.ids),
+            pan_rad=pan_rad,
+            tilt_rad=tilt_rad,
+            vergence_rad=vergence_rad,
+            focal_length_m=focal_length_m,
+            focus_distance_m=focus_distance_m,
+        )
+        reply = self.bus.request(self.keys.head_command, cmd, CommandReply, timeout_s=timeout_s)
+        if reply.status == "rejected":
+            raise CommandRejected("head command", reply)
+        return reply
+
+    def head_state(self) -> HeadState:
+        reply = self.head()
+        assert reply.head is not None
+        return reply.head
+
+    # ------------------------------------------------------------ perception
+
+    def capture(self, not_before_ns: int = 0, timeout_s: float = 3.0) -> StereoFrame:
+        req = CaptureRequest(
+            header=self.bus.header(), not_before_ns=not_before_ns, timeout_s=timeout_s
+        )
+        return self.bus.request(
+            self.keys.stereo_capture, req, StereoFrame, timeout_s=timeout_s + 2.0, kind="state"
+        )
+
+    def capture_overhead(self, timeout_s: float = 3.0) -> ColourFrame:
+        req = CaptureRequest(header=self.bus.header(), timeout_s=timeout_s)
+        return self.bus.request(
+            self.keys.overhead_capture, req, ColourFrame, timeout_s=timeout_s + 2.0, kind="state"
+        )
+
+    def measure(
+        self, not_before_ns: int = 0, kinds: Sequence[str] = ("hand_tip",), timeout_s: float = 3.0
+    ) -> Features:
+        req = MeasureRequest(
+            header=self.bus.header(stage="measure"),
+            not_before_ns=not_before_ns,
+            kinds=list(kinds),
+            timeout_s=timeout_s,
+        )
+        return self.bus.request(
+            self.keys.features_measure, req, Features, timeout_s=timeout_s + 3.0, kind="state"
+        )
+
+    # ------------------------------------------------------------ jobs
+
+    def job(
+        self,
+        name: str,
+        params: dict[str, float | int | str | bool] | None = None,
+        run_dir: str = "",
+        timeout_s: float = 900.0,
+    ) -> JobReply:
+        req = JobRequest(header=self.bus.header(), job=name, params=params or {}, run_dir=run_dir)
+        return self.bus.request(self.keys.controller_job, req, JobReply, timeout_s=timeout_s)

@@ -1,0 +1,158 @@
+"""Abstract drivers: what a service loop sees of the hardware (or of the simulator).
+
+A service never imports MuJoCo or a vendor SDK; it asks the registry for a driver by name
+(``--driver sim`` by default). A real-robot adapter implements one of these classes in its
+own module and registers it lazily, as ``"name": "package.module:Class"``, so its SDK is
+imported only when that driver is chosen::
+
+    ARM_DRIVERS["staubli"] = "vservo_staubli.arm:StaubliArm"
+
+Drivers report in the arm's base frame, SI units. They are called from several service
+threads and must be thread-safe.
+"""
+
+from __future__ import annotations
+
+import importlib
+import threading
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Any, TypeVar
+
+import numpy as np
+
+from protocol.bus import Bus
+from protocol.messages import ArmState, HeadState
+from vservo.errors import ConfigError, UnknownNameError
+
+
+@dataclass
+class DriverContext:
+    """What a driver may use: the bus (the simulated drivers talk to the simulated world
+    over it; a real driver ignores it) and free-form options from the service config."""
+
+    bus: Bus
+    options: dict[str, Any]
+
+
+class ArmDriver(ABC):
+    """The arm's control unit: Cartesian moves of the hand tip, gripper, state."""
+
+    @abstractmethod
+    def state(self) -> ArmState:
+        """The latest measured state; raises DriverError if none has arrived yet."""
+
+    @abstractmethod
+    def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lo (6,), hi (6,)) in radians."""
+
+    @abstractmethod
+    def move_to(
+        self, p_tip_base_m: np.ndarray, quat_tip_base: np.ndarray, speed_m_s: float
+    ) -> None:
+        """Start a motion of the hand tip to ``p_tip_base_m`` (3,) with orientation
+        ``quat_tip_base`` (4,) (w, x, y, z); returns once the motion is under way.
+
+        Raises DriverError if the pose is unreachable (IK fails, joint limits)."""
+
+    @abstractmethod
+    def wait_settled(self, timeout_s: float, cancel: threading.Event) -> int:
+        """Block until the current motion has settled; return the settle stamp (ns).
+
+        Raises DriverError on timeout or when ``cancel`` is set (a stop)."""
+
+    @abstractmethod
+    def stop(self) -> None:
+        """Halt now and hold the current position."""
+
+    @abstractmethod
+    def set_gripper(self, width_m: float) -> None:
+        """Start moving the fingers to an opening of ``width_m``."""
+
+    def close(self) -> None:  # noqa: B027 - optional hook
+        """Release the hardware."""
+
+
+class HeadDriver(ABC):
+    """The stereo head: pan, tilt, vergence, and per camera zoom and focus."""
+
+    @abstractmethod
+    def state(self) -> HeadState: ...
+
+    @abstractmethod
+    def limits(self) -> dict[str, tuple[float, float]]:
+        """Ranges per axis: pan_rad, tilt_rad, vergence_rad, focal_length_m,
+        focus_distance_m."""
+
+    @abstractmethod
+    def command(
+        self,
+        pan_rad: float,
+        tilt_rad: float,
+        vergence_rad: float,
+        focal_length_m: tuple[float, float],
+        focus_distance_m: tuple[float, float],
+    ) -> None:
+        """Start moving every axis to its set-point."""
+
+    @abstractmethod
+    def wait_settled(self, timeout_s: float) -> int:
+        """Block until the head has settled; return the settle stamp (ns)."""
+
+    def close(self) -> None:  # noqa: B027 - optional hook
+        """Release the hardware."""
+
+
+@dataclass
+class StereoCapture:
+    """Two monochrome images taken at one instant ``stamp_ns``; ``head`` is the head state
+    at that instant when the camera knows it (else the service fills in the head stream's)."""
+
+    left: np.ndarray
+    """(H, W) uint8"""
+    right: np.ndarray
+    """(H, W) uint8"""
+    stamp_ns: int
+    head: HeadState | None = None
+
+
+class CameraDriver(ABC):
+    """The stereo pair (synchronised) and the overhead colour camera."""
+
+    @abstractmethod
+    def grab_stereo(self, not_before_ns: int, timeout_s: float) -> StereoCapture:
+        """A stereo pair captured no earlier than ``not_before_ns``; DriverError on time-out."""
+
+    @abstractmethod
+    def grab_overhead(self, not_before_ns: int, timeout_s: float) -> tuple[np.ndarray, int]:
+        """(image (H, W, 3) uint8 RGB, capture stamp ns)."""
+
+    def close(self) -> None:  # noqa: B027 - optional hook
+        """Release the hardware."""
+
+
+ARM_DRIVERS: dict[str, str] = {"sim": "sim_robot.drivers:SimArmDriver"}
+HEAD_DRIVERS: dict[str, str] = {"sim": "sim_robot.drivers:SimHeadDriver"}
+CAMERA_DRIVERS: dict[str, str] = {"sim": "sim_robot.drivers:SimCameraDriver"}
+
+D = TypeVar("D")
+
+
+def load_driver(
+    registry: dict[str, str], kind: str, name: str, base: type[D], ctx: DriverContext
+) -> D:
+    """Import and construct the driver registered as ``name``."""
+    if name not in registry:
+        raise UnknownNameError(f"{kind} driver", name, list(registry))
+    module_name, _, cls_name = registry[name].partition(":")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise ConfigError(
+            f"{kind} driver {name!r} needs {module_name!r}, which failed to import ({exc});"
+            f" install its optional extra"
+        ) from exc
+    cls = getattr(module, cls_name)
+    if not issubclass(cls, base):  # type: ignore[arg-type]
+        raise ConfigError(f"{registry[name]} is not a {base.__name__}")
+    return cls(ctx)  # type: ignore[no-any-return]

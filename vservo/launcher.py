@@ -1,0 +1,254 @@
+"""Bring a whole cell up on one machine: router, simulated world, the five services, recorder.
+
+Each is its own OS process, started with the same command a user (or docker-compose)
+would type, its output in ``<run_dir>/<name>.log``. Children get SIGTERM if the launcher
+dies, even by SIGKILL (``PR_SET_PDEATHSIG``), so an interrupted run leaves nothing behind.
+A child that exits is reported (``events``) and the others keep running.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import logging
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from protocol.bus import Bus, BusConfig
+from protocol.keys import SERVICES, CellKeys, service_from_key
+
+log = logging.getLogger("vservo.launcher")
+
+PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent() -> None:
+    # Runs in the child between fork and exec: ask the kernel for SIGTERM on parent death.
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def wait_port(host: str, port: int, timeout_s: float) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        with socket.socket() as s:
+            s.settimeout(0.2)
+            if s.connect_ex((host, port)) == 0:
+                return
+        time.sleep(0.05)
+    raise TimeoutError(f"nothing listens on {host}:{port} after {timeout_s:.0f} s")
+
+
+@dataclass
+class ProcSpec:
+    name: str
+    argv: list[str]
+    env: dict[str, str] = field(default_factory=dict)
+
+
+@dataclass
+class ExitEvent:
+    name: str
+    returncode: int
+    when: float
+
+
+class CellLauncher:
+    """Starts and watches the processes of one cell."""
+
+    def __init__(
+        self,
+        run_dir: str,
+        *,
+        port: int | None = None,
+        cell: str = "sim",
+        time_scale: float = 1.0,
+        fps: float = 10.0,
+        record: bool = True,
+        host: str = "127.0.0.1",
+        extra_env: dict[str, str] | None = None,
+        service_args: dict[str, list[str]] | None = None,
+    ) -> None:
+        self.run_dir = run_dir
+        self.port = port or free_port()
+        self.host = host
+        self.cell = cell
+        self.time_scale = time_scale
+        self.fps = fps
+        self.record = record
+        self.extra_env = extra_env or {}
+        self.service_args = service_args or {}
+        self.procs: dict[str, subprocess.Popen[bytes]] = {}
+        self.specs: dict[str, ProcSpec] = {}
+        self.events: list[ExitEvent] = []
+        self.on_exit: Callable[[ExitEvent], None] | None = None
+        self._stopping = threading.Event()
+        self._monitor: threading.Thread | None = None
+        os.makedirs(run_dir, exist_ok=True)
+
+    @property
+    def endpoint(self) -> str:
+        return f"tcp/{self.host}:{self.port}"
+
+    def specs_list(self) -> list[ProcSpec]:
+        py = sys.executable
+        common = ["--connect", self.endpoint, "--cell", self.cell]
+        specs = [
+            ProcSpec("router", [py, "-m", "vservo.router", "--listen", self.endpoint]),
+            ProcSpec(
+                "world",
+                [py, "-m", "sim_robot.world", *common, "--time-scale", str(self.time_scale)],
+            ),
+        ]
+        for svc in SERVICES:
+            argv = [py, "-m", f"services.{svc}", *common, *self.service_args.get(svc, [])]
+            if svc == "image_server":
+                argv += ["--fps", str(self.fps)]
+            if svc == "controller":
+                argv += ["--runs-dir", self.run_dir]
+            specs.append(ProcSpec(svc, argv))
+        if self.record:
+            specs.append(
+                ProcSpec(
+                    "recorder",
+                    [
+                        py,
+                        "-m",
+                        "vservo.recorder",
+                        *common,
+                        "--out",
+                        os.path.join(self.run_dir, "recording.rrd"),
+                    ],
+                )
+            )
+        return specs
+
+    def _spawn(self, spec: ProcSpec) -> None:
+        env = {
+            **os.environ,
+            "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"),
+            "PYTHONUNBUFFERED": "1",
+            **self.extra_env,
+            **spec.env,
+        }
+        logf = open(os.path.join(self.run_dir, f"{spec.name}.log"), "ab")  # noqa: SIM115
+        self.procs[spec.name] = subprocess.Popen(
+            spec.argv,
+            stdout=logf,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            env=env,
+            preexec_fn=_die_with_parent,
+        )
+        logf.close()
+        self.specs[spec.name] = spec
+
+    def start(self, timeout_s: float = 60.0) -> None:
+        """Start everything and wait until the world and all five services are alive."""
+        specs = self.specs_list()
+        self._spawn(specs[0])
+        wait_port(self.host, self.port, 10.0)
+        for spec in specs[1:]:
+            self._spawn(spec)
+        self._monitor = threading.Thread(target=self._watch, name="launcher-watch", daemon=True)
+        self._monitor.start()
+        self.wait_alive([s.name for s in specs[1:] if s.name != "recorder"], timeout_s)
+
+    def wait_alive(self, names: list[str], timeout_s: float) -> None:
+        keys = CellKeys(self.cell)
+        with Bus(BusConfig(connect=(self.endpoint,)), keys, "launcher") as bus:
+            deadline = time.monotonic() + timeout_s
+            missing = set(names)
+            while missing and time.monotonic() < deadline:
+                dead = [n for n in missing if n in self.procs and self.procs[n].poll() is not None]
+                if dead:
+                    raise RuntimeError(
+                        f"{', '.join(dead)} exited during start-up; see "
+                        + ", ".join(os.path.join(self.run_dir, f"{n}.log") for n in dead)
+                    )
+                alive = {service_from_key(k) for k in bus.alive(keys.alive_all, 1.0)}
+                missing -= alive
+                if missing:
+                    time.sleep(0.2)
+            if missing:
+                raise TimeoutError(
+                    f"not alive after {timeout_s:.0f} s: {', '.join(sorted(missing))}; see their"
+                    f" logs in {self.run_dir}"
+                )
+
+    def _watch(self) -> None:
+        while not self._stopping.wait(0.2):
+            for name, proc in list(self.procs.items()):
+                rc = proc.poll()
+                if rc is not None and not any(e.name == name for e in self.events):
+                    ev = ExitEvent(name, rc, time.time())
+                    self.events.append(ev)
+                    log.error(
+                        "%s exited with code %d; the other processes keep running (its log: %s)",
+                        name,
+                        rc,
+                        os.path.join(self.run_dir, f"{name}.log"),
+                    )
+                    if self.on_exit:
+                        self.on_exit(ev)
+
+    def kill(self, name: str, sig: int = signal.SIGKILL) -> None:
+        self.procs[name].send_signal(sig)
+
+    def alive_names(self) -> list[str]:
+        return [n for n, p in self.procs.items() if p.poll() is None]
+
+    def stop(self, timeout_s: float = 8.0) -> None:
+        """SIGTERM everything (router last), then SIGKILL what is left."""
+        self._stopping.set()
+        order = [n for n in reversed(list(self.procs)) if n != "router"] + (
+            ["router"] if "router" in self.procs else []
+        )
+        # The recorder first, so it closes its file while the others still publish.
+        if "recorder" in order:
+            order.remove("recorder")
+            order.insert(0, "recorder")
+            self._terminate("recorder", timeout_s)
+            order.pop(0)
+        for name in order:
+            p = self.procs[name]
+            if p.poll() is None:
+                p.send_signal(signal.SIGTERM)
+        deadline = time.monotonic() + timeout_s
+        for name in order:
+            p = self.procs[name]
+            try:
+                p.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                log.warning("%s did not stop in time: killing it", name)
+                p.kill()
+                p.wait(timeout=2.0)
+
+    def _terminate(self, name: str, timeout_s: float) -> None:
+        p = self.procs[name]
+        if p.poll() is None:
+            p.send_signal(signal.SIGTERM)
+            try:
+                p.wait(timeout=timeout_s)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait(timeout=2.0)
+
+    def __enter__(self) -> CellLauncher:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
