@@ -1,0 +1,55 @@
+# The cell as containers: the official Zenoh router, the simulated world and the five
+# services, each running the same command the launcher runs (`vservo up`).
+# Swap the simulated drivers for a real robot by changing `--driver` of arm_driver,
+# head_driver and image_server (and dropping `world`).
+# Multicast does not cross the Docker bridge, so every client connects to the router.
+
+x-vservo: &vservo
+  build:
+    context: .
+    dockerfile: deploy/Dockerfile
+  image: vservo:latest
+  restart: unless-stopped
+  depends_on: [router]
+  environment:
+    VSERVO_CONNECT: tcp/router:7447
+    VSERVO_CELL: ${VSERVO_CELL:-sim}
+    MUJOCO_GL: egl
+
+services:
+  router:
+    image: eclipse/zenoh:1.10.2
+    command: ["--cfg", "listen/endpoints:[\"tcp/0.0.0.0:7447\"]",
+              "--cfg", "scouting/multicast/enabled:false"]
+    ports: ["7447:7447"]
+    restart: unless-stopped
+
+  world:
+    <<: *vservo
+    command: ["python", "-m", "sim_robot.world", "--time-scale", "1"]
+
+  image_server:
+    <<: *vservo
+    command: ["python", "-m", "services.image_server", "--driver", "sim", "--fps", "10"]
+
+  features:
+    <<: *vservo
+    command: ["python", "-m", "services.features"]
+
+  controller:
+    <<: *vservo
+    command: ["python", "-m", "services.controller", "--runs-dir", "/runs"]
+    volumes: ["./runs:/runs"]
+
+  arm_driver:
+    <<: *vservo
+    command: ["python", "-m", "services.arm_driver", "--driver", "sim"]
+
+  head_driver:
+    <<: *vservo
+    command: ["python", "-m", "services.head_driver", "--driver", "sim"]
+
+  recorder:
+    <<: *vservo
+    command: ["python", "-m", "vservo.recorder", "--out", "/runs/recording.rrd"]
+    volumes: ["./runs:/runs"]
