@@ -422,5 +422,12 @@ class TypedPublisher:
     sent: int = field(default=0)
 
     def put(self, msg: msgspec.Struct) -> None:
-        self.pub.put(encode(msg))
+        if self.bus.closed:
+            return  # a worker thread finishing its last item during shutdown
+        try:
+            self.pub.put(encode(msg))
+        except zenoh.ZError:
+            if self.bus.closed:
+                return
+            raise
         self.sent += 1

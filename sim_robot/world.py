@@ -25,6 +25,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 
 from protocol.bus import Bus, BusConfig
@@ -108,6 +109,12 @@ class World:
         bus.subscribe(self.keys.sim_actuate, SimActuate, self.on_actuate)
         bus.subscribe(self.keys.sim_control, SimControl, self.on_control)
         self._light: np.ndarray | None = None
+        m = self.ph.model
+        J = mujoco.mjtObj.mjOBJ_JOINT
+        self._grip_dof = np.array(
+            [m.jnt_dofadr[mujoco.mj_name2id(m, J, n)] for n in names.GRIPPER_JOINTS])
+        self._head_dof = np.array(
+            [m.jnt_dofadr[mujoco.mj_name2id(m, J, n)] for n in names.HEAD_JOINTS])
 
     # -------------------------------------------------------------- intake
 
@@ -167,10 +174,19 @@ class World:
         o = self.optics.at(t)
         self.ph.set_optics(float(o[0]), float(o[1]))
 
+    def _gripper_qd(self) -> float:
+        """Opening speed (m/s): both fingers' slide speeds add up."""
+        return float(np.abs(self.ph.data.qvel[self._grip_dof]).sum())
+
+    def _head_qd(self) -> np.ndarray:
+        """(pan, tilt, vergence) speeds; vergence is the faster of its two joints."""
+        qd = np.abs(self.ph.data.qvel[self._head_dof])
+        return np.array([qd[0], qd[1], qd[2:].max()]) if qd.size > 3 else qd
+
     def _moving(self, t: float) -> tuple[bool, bool, bool]:
         arm = self.arm.running(t) or float(np.abs(self.ph.arm_qd()).max()) > self.SETTLE_QD
-        grip = self.grip.running(t) or abs(self.ph.gripper_velocity()) > self.SETTLE_QD
-        head = self.head.running(t) or float(np.abs(self.ph.head_qd()).max()) > self.SETTLE_QD
+        grip = self.grip.running(t) or abs(self._gripper_qd()) > self.SETTLE_QD
+        head = self.head.running(t) or float(np.abs(self._head_qd()).max()) > self.SETTLE_QD
         return arm, grip, head
 
     def _publish(self, truth: bool) -> None:
@@ -193,7 +209,7 @@ class World:
                 gripper_goal_id=self.grip.goal_id,
                 gripper_moving=grip_m,
                 head_q_rad=tuple(float(v) for v in self.ph.head_q()),  # type: ignore[arg-type]
-                head_qd_rad_s=tuple(float(v) for v in self.ph.head_qd()),  # type: ignore[arg-type]
+                head_qd_rad_s=tuple(float(v) for v in self._head_qd()),  # type: ignore[arg-type]
                 head_goal_id=self.head.goal_id,
                 head_moving=head_m,
                 focal_length_m=focal,

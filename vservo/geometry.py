@@ -478,9 +478,9 @@ def estimate_projection(
         max_rms_px: if given, a final inlier RMS above it raises (acceptance limit).
 
     Raises:
-        CalibrationError: fewer than 6 usable samples, non-finite input, shape mismatch, or
-            too many outliers, RMS above ``max_rms_px``; :class:`DegenerateSampleSetError` for coplanar, collinear or
-            coincident 3D samples.
+        CalibrationError: fewer than 6 usable samples, non-finite input, shape mismatch,
+            too many outliers, or RMS above ``max_rms_px``;
+            :class:`DegenerateSampleSetError` for coplanar, collinear or coincident 3D samples.
     """
     P = np.asarray(P_base_m, dtype=np.float64)
     p = np.asarray(p_px, dtype=np.float64)

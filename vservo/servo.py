@@ -591,9 +591,8 @@ def run_servo(
                 f"s = {task.gain(err):g} too large, or a wrong Jacobian)",
             )
         if terminal is not None:
-            rec = base
-            emit(rec)
-            if stop_when is not None and stop_when(rec):
+            emit(base)
+            if stop_when is not None and stop_when(base):
                 return finish(ServoStatus.STOPPED, f"stop_when held at cycle {cycle}")
             return finish(*terminal)
 
@@ -644,6 +643,12 @@ def run_servo(
                 exc,
             )
         n_act += 1
+        if new_vec.shape != state.shape:
+            return finish(
+                ServoStatus.ACTUATION_FAILED,
+                f"actuation at cycle {cycle} returned a state of shape {new_vec.shape}, "
+                f"expected {state.shape}",
+            )
         if not np.all(np.isfinite(new_vec)):
             state = new_vec
             return finish(ServoStatus.NON_FINITE, f"actuate returned a non-finite state {new_vec}")
