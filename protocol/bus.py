@@ -287,7 +287,9 @@ class Bus:
                     log.exception("request handler for %s failed", key)
                     self._reply_err(query, "internal", f"{type(exc).__name__}: {exc}")
                     return
-                query.reply(query.key_expr, encode(result))
+                # Reply on our own key, not the (maybe wildcard) query's: replies from
+                # several queryables to one wildcard query must stay distinct.
+                query.reply(key, encode(result))
             except zenoh.ZError as exc:  # the asker went away, or we are closing
                 log.debug("could not reply on %s: %s", key, exc)
             finally:
@@ -360,7 +362,8 @@ class Bus:
         """Ask every queryable matching ``key`` (a wildcard) and collect the valid replies."""
         out: list[R] = []
         for reply in self.session.get(
-            key, payload=encode(msg), timeout=timeout_s, target=zenoh.QueryTarget.ALL
+            key, payload=encode(msg), timeout=timeout_s, target=zenoh.QueryTarget.ALL,
+            consolidation=zenoh.ConsolidationMode.NONE,
         ):
             if reply.ok is None:
                 continue

@@ -96,6 +96,8 @@ def test_subscribers_refuse_and_count_garbage(cell: CellHandle) -> None:
     for key in (*subscribed, k.sim_actuate, k.sim_control, k.sim_scene):
         for payload in (RANDOM, b"\x93\x01\x02", b""):
             cell.bus.session.put(key, payload)
+            # Streams keep only their newest sample: give each bad one time to be seen.
+            time.sleep(0.1)
     nan_stop = msgpack.unpackb(encode(m.ArmCommand(header=cell.bus.header(), command_id=1,
                                                    action=m.Stop())))
     nan_stop["header"]["stamp_ns"] = -5
@@ -105,7 +107,10 @@ def test_subscribers_refuse_and_count_garbage(cell: CellHandle) -> None:
     for key, svc in subscribed.items():
         c0 = before[svc].counters.get(f"rx_bad:{key}", 0)
         c1 = after[svc].counters.get(f"rx_bad:{key}", 0)
-        assert c1 >= c0 + 3, (svc, key, c0, c1)
+        # On streams with a live publisher (frames, joints) a bad sample can be overtaken
+        # by a good one before it is read (newest only); elsewhere all four are counted.
+        live = key in (k.stereo_frames, k.sim_joints)
+        assert c1 >= c0 + (1 if live else 3), (svc, key, c0, c1)
     # Everyone still up and serving.
     assert set(after) == set(SERVICES)
     reply = cell.client.move_by((0.0, 0.0, 0.0))
