@@ -51,3 +51,8 @@ class WorkingSpace:
 
 
 WORKING_SPACE = WorkingSpace()
+
+ARM_BOX_MARGIN_M = 0.06
+"""The arm driver's safety box is the working space grown by this much: room for the
+calibration's moves along the optical axes and a little slack around the working space."""
+ARM_BOX = WORKING_SPACE.grown(ARM_BOX_MARGIN_M)

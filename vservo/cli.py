@@ -239,6 +239,36 @@ def demo(
     raise typer.Exit(code)
 
 
+experiment_app = typer.Typer(no_args_is_help=True, help="Experiments against ground truth.")
+app.add_typer(experiment_app, name="experiment")
+
+
+@experiment_app.command("calibration")
+def experiment_calibration(
+    samples: Annotated[str, typer.Option(help="comma-separated sample counts")] = "8,45,225",
+    s: Annotated[float, typer.Option(help="servo factor of the light-spot servo")] = 0.5,
+    connect: Annotated[str, typer.Option(help="use a running cell instead of starting one")] = "",
+    cell: CellOpt = "sim",
+    runs: str = "runs",
+) -> None:
+    """Calibrate with 8, 45, 225 samples; compare with the true cameras; servo to a spot."""
+    from vservo.experiments import run_calibration_experiment
+
+    try:
+        counts = tuple(int(v) for v in samples.split(","))
+    except ValueError:
+        raise typer.BadParameter(f"--samples must be integers like 8,45,225, got {samples!r}")
+    if not counts or any(n not in (8, 45, 225) for n in counts):
+        raise typer.BadParameter("--samples: each count must be 8, 45 or 225")
+    if not 0 < s <= 2:
+        raise typer.BadParameter(f"--s must be in (0, 2], got {s}")
+    run_dir = _run_dir(runs, "experiment-calibration")
+    res = run_calibration_experiment(run_dir, counts, connect or None, cell, s, console)
+    console.print(f"results: {run_dir}/calibration_experiment.md (.json, .png)")
+    ok = all(r.get("calibrate_ok") and r.get("servo", {}).get("ok") for r in res["rows"].values())
+    raise typer.Exit(0 if ok else 1)
+
+
 def main() -> None:  # pragma: no cover - console entry point
     app()
 

@@ -3,16 +3,16 @@
 from __future__ import annotations
 
 import argparse
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
-from vservo.cell import WORKING_SPACE, WorkingSpace
+from vservo.cell import ARM_BOX, ARM_BOX_MARGIN_M, WORKING_SPACE, WorkingSpace
 from vservo.runtime import base_parser
 
 
 @dataclass(frozen=True)
 class ArmConfig:
     driver: str = "sim"
-    box: WorkingSpace = field(default_factory=lambda: WORKING_SPACE.grown(0.02))
+    box: WorkingSpace = ARM_BOX
     """Targets outside this box are refused (the working space plus a small margin)."""
     max_speed_m_s: float = 0.25
     """Hand-tip speed limit; a command's speed_scale only lowers it."""
@@ -31,6 +31,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--driver", default="sim", help="registered arm driver (default: sim)")
     p.add_argument("--max-speed-m-s", type=float, default=0.25, help="hand-tip speed limit")
     p.add_argument(
-        "--box-margin-m", type=float, default=0.02, help="allowed margin around the working space"
+        "--box-margin-m", type=float, default=ARM_BOX_MARGIN_M,
+        help="allowed margin around the working space",
     )
     return p

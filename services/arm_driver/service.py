@@ -183,6 +183,7 @@ class ArmService(Service):
         if not box.contains(target):
             raise Refusal(
                 f"target {np.round(target, 4).tolist()} m is outside the working space"
+                " and its safety margin"
                 f" [{np.round(box.lo, 3).tolist()}, {np.round(box.hi, 3).tolist()}] m",
                 "outside_working_space",
             )

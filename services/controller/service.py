@@ -16,6 +16,7 @@ import time
 
 from protocol.bus import Refusal, RemoteError, RequestTimeout
 from protocol.messages import JobReply, JobRequest
+from services.controller import calibrate as _calibrate  # noqa: F401  (registers its jobs)
 from services.controller.config import ControllerConfig
 from services.controller.jobs import JobContext, get_job
 from vservo.client import CellClient, CommandRejected

@@ -142,8 +142,9 @@ class HandTipDetector:
         theta = lines[:, 0, 1]
         return int(np.sum((theta < np.radians(30)) | (theta > np.radians(150))))
 
-    def _crossing(self, prof: np.ndarray, dark_first: bool) -> float | None:
-        """Sub-pixel index where ``prof`` crosses half-way between its dark and bright ends."""
+    def _crossing(self, prof: np.ndarray, dark_first: bool) -> tuple[float, float] | None:
+        """Sub-pixel index where ``prof`` crosses half-way between its dark and bright ends,
+        and the edge's steepest step over its contrast (a blur measure)."""
         k = max(2, len(prof) // 4)
         if dark_first:
             dark, bright = float(np.median(prof[:k])), float(np.median(prof[-k:]))
@@ -159,10 +160,11 @@ class HandTipDetector:
         # The crossing nearest the middle of the window is the boundary.
         i = int(idx[np.argmin(np.abs(idx + 0.5 - (len(prof) - 1) / 2))])
         v0, v1 = float(prof[i]), float(prof[i + 1])
-        return i + (t - v0) / (v1 - v0)
+        steep = float(np.abs(np.diff(prof)).max()) / (bright - dark)
+        return i + (t - v0) / (v1 - v0), steep
 
-    def _side_line(self, img: np.ndarray, f: Finger, left_side: bool, rows: np.ndarray
-                   ) -> Line | None:
+    def _side_line(self, img: np.ndarray, f: Finger, left_side: bool, rows: np.ndarray,
+                   steep: list[float]) -> Line | None:
         """Sub-pixel line x = a*y + b of one side of finger ``f`` over ``rows``."""
         hw = self.p.profile_half_px
         xs: list[float] = []
@@ -179,8 +181,9 @@ class HandTipDetector:
             prof = img[int(y), i0:i1].astype(np.float64)
             c = self._crossing(prof, dark_first=not left_side)
             if c is not None:
-                xs.append(i0 + c)
+                xs.append(i0 + c[0])
                 ys.append(float(y))
+                steep.append(c[1])
         return _fit_x_of_y(np.array(xs), np.array(ys))
 
     def _end_points(self, img: np.ndarray, f: Finger, side_l: Line, side_r: Line
@@ -201,7 +204,7 @@ class HandTipDetector:
             c = self._crossing(prof, dark_first=True)
             if c is not None:
                 xs.append(float(x))
-                ys.append(j0 + c)
+                ys.append(j0 + c[0])
         return xs, ys
 
     # ------------------------------------------------------------------ 4. NCC
@@ -274,6 +277,7 @@ class HandTipDetector:
         if self._hough_sides(img, roi) < 2:
             return PointResult(False, reason="Hough transform found no finger boundaries")
         sides: list[Line] = []
+        steep: list[float] = []
         for f in (a, b):
             # Sides are measured on the lower part of the finger (not where it meets the
             # palm, not on the tip's wedge), where they are straight.
@@ -281,7 +285,7 @@ class HandTipDetector:
             bot = f.y0 + int(0.85 * f.h)
             rows = np.arange(top, max(bot, top + 3))
             for left in (True, False):
-                line = self._side_line(img, f, left, rows)
+                line = self._side_line(img, f, left, rows, steep)
                 if line is None or line.n < 5:
                     return PointResult(False, reason="a finger boundary could not be fitted")
                 sides.append(line)
@@ -312,15 +316,16 @@ class HandTipDetector:
             return PointResult(False, reason="finger tips too close to the image border for"
                                " template verification")
         score, (nx, ny) = ncc
+        sharp = float(np.median(steep))
         conf = float(np.clip(score, 0.0, 1.0))
         if conf < self.p.min_confidence:
             return PointResult(False, x, y, conf, f"template match {score:.2f} too weak")
         off = float(np.hypot(nx - x, ny - y))
         if off <= self.p.ncc_adjust_px:
             return PointResult(True, x, y, conf, f"lines, verified by NCC ({score:.2f},"
-                               f" {off:.2f} px)")
+                               f" {off:.2f} px)", sharp)
         if score >= self.p.ncc_min_adjust_score:
-            return PointResult(True, nx, ny, conf, f"adjusted by NCC by {off:.2f} px")
+            return PointResult(True, nx, ny, conf, f"adjusted by NCC by {off:.2f} px", sharp)
         return PointResult(False, x, y, conf, f"lines and template disagree by {off:.1f} px")
 
 

@@ -31,7 +31,8 @@ from vservo.runtime import Service
 
 log = logging.getLogger("vservo.features")
 
-KINDS = ("hand_tip", "light_spot")
+KINDS = ("hand_tip", "light_spot", "sharpness")
+STREAM_KINDS = ("hand_tip", "light_spot")
 
 
 class FeaturesService(Service):
@@ -53,39 +54,39 @@ class FeaturesService(Service):
     def measure(self, frame: StereoFrame, kinds: tuple[str, ...] | list[str]) -> Features:
         trace = [*frame.header.trace, Stamp(stage="features_rx", stamp_ns=time.time_ns())]
         points: list[PointFeature] = []
+        scalars: dict[str, float] = {}
         for cam, image in enumerate((frame.left, frame.right)):
             img = image.to_array()
             if img.ndim != 2:
                 self.bus.count("not_monochrome")
                 img = np.asarray(img[..., 0])
+            tip: PointResult | None = None
             for kind in kinds:
-                r: PointResult = (
-                    self.tip.detect(img) if kind == "hand_tip" else detect_light_spot(img)
-                )
-                points.append(
-                    PointFeature(
-                        kind=kind,
-                        camera=cam,
-                        found=r.found,
-                        x_px=r.x_px,
-                        y_px=r.y_px,
-                        confidence=r.confidence,
-                        reason=r.reason[:4000],
-                    )
-                )
+                if kind == "sharpness":
+                    continue
+                r: PointResult = self.tip.detect(img) if kind == "hand_tip" else \
+                    detect_light_spot(img)
+                if kind == "hand_tip":
+                    tip = r
+                points.append(PointFeature(kind=kind, camera=cam, found=r.found, x_px=r.x_px,
+                                           y_px=r.y_px, confidence=r.confidence,
+                                           reason=r.reason[:4000]))
                 self.bus.count(f"{kind}_{'found' if r.found else 'missed'}")
-        return Features(
-            header=self.bus.header(stamp_ns=frame.header.stamp_ns, trace=trace, stage="features"),
-            frame_seq=frame.frame_seq,
-            capture_ns=frame.header.stamp_ns,
-            points=points,
-        )
+            if "sharpness" in kinds and tip is not None and tip.found:
+                scalars[f"sharpness_{cam}"] = tip.sharpness
+        return Features(header=self.bus.header(stamp_ns=frame.header.stamp_ns, trace=trace,
+                                               stage="features"),
+                        frame_seq=frame.frame_seq, capture_ns=frame.header.stamp_ns,
+                        points=points, scalars=scalars)
 
     def on_frame(self, frame: StereoFrame) -> None:
-        self.pub.put(self.measure(frame, KINDS))
+        self.pub.put(self.measure(frame, STREAM_KINDS))
 
     def on_measure(self, req: MeasureRequest) -> Features:
         bad = [k for k in req.kinds if k not in KINDS]
+        if "sharpness" in req.kinds and "hand_tip" not in req.kinds:
+            raise Refusal("sharpness is measured at the hand tip: ask for hand_tip too",
+                          "bad_request")
         if bad:
             raise Refusal(
                 f"unknown feature kind(s) {bad}; valid kinds: {', '.join(KINDS)}", "bad_request"

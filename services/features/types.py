@@ -15,3 +15,7 @@ class PointResult:
     y_px: float = 0.0
     confidence: float = 0.0
     reason: str = ""
+    sharpness: float = 0.0
+    """Edge sharpness of the finger boundaries: the steepest grey-level step across a
+    boundary over the boundary's contrast, averaged (1 for a step edge, about
+    1 / (2.5 sigma) for a Gaussian blur of sigma px); 0 where not measured."""
