@@ -57,6 +57,9 @@ def examples() -> dict[type, m.Message]:
                            confidence=0.9)], scalars={"finger_px": 12.0}),
         m.MeasureRequest(header=hdr()),
         m.ServoStatus(header=hdr(), task="tour", cycle=1, q=[1.0], q_star=[2.0]),
+        m.Calibrated(header=hdr(), cameras=[m.CalibratedCamera(
+            name="left", M=[1.0] * 12, rms_px=0.2, axis_p1_base_m=(0.6, 0.0, 0.5))],
+            samples_base_m=[(0.5, 0.0, 0.4)], residuals_px=[(0.1, 0.2)]),
         m.JobRequest(header=hdr(), job="tour", params={"nx": 3}),
         m.JobReply(header=hdr(), job="tour", ok=True, summary={"samples": 9}),
         m.Health(header=hdr(), service="features", pid=1, version="0.1.0", status="ok",
