@@ -362,7 +362,10 @@ class Bus:
         """Ask every queryable matching ``key`` (a wildcard) and collect the valid replies."""
         out: list[R] = []
         for reply in self.session.get(
-            key, payload=encode(msg), timeout=timeout_s, target=zenoh.QueryTarget.ALL,
+            key,
+            payload=encode(msg),
+            timeout=timeout_s,
+            target=zenoh.QueryTarget.ALL,
             consolidation=zenoh.ConsolidationMode.NONE,
         ):
             if reply.ok is None:

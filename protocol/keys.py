@@ -90,6 +90,10 @@ class CellKeys:
         return self._k("controller/status")
 
     @property
+    def calibration(self) -> str:
+        return self._k("controller/calibration")
+
+    @property
     def controller_job(self) -> str:
         return self._k("controller/job")
 

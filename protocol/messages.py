@@ -325,6 +325,26 @@ class ServoStatus(Message, kw_only=True):
     message: Text = ""
 
 
+class CalibratedCamera(Message, kw_only=True):
+    name: Name
+    M: Annotated[list[float], Meta(min_length=12, max_length=12)]
+    """3x4 projection matrix, row-major."""
+    rms_px: float
+    axis_p1_base_m: Vec3 | None = None
+    axis_p2_base_m: Vec3 | None = None
+
+
+class Calibrated(Message, kw_only=True):
+    """Published by the controller when a calibration has been computed and saved."""
+
+    header: Header
+    cameras: Annotated[list[CalibratedCamera], Meta(max_length=8)]
+    samples_base_m: Annotated[list[Vec3], Meta(max_length=4096)] = []
+    residuals_px: Annotated[list[Pair], Meta(max_length=4096)] = []
+    """Per sample, the reprojection error (px) in camera 0 and camera 1."""
+    path: Text = ""
+
+
 class JobRequest(Message, kw_only=True):
     header: Header
     job: Name
@@ -485,6 +505,7 @@ ALL_MESSAGES: tuple[type[Message], ...] = (
     Features,
     MeasureRequest,
     ServoStatus,
+    Calibrated,
     JobRequest,
     JobReply,
     Health,

@@ -21,6 +21,7 @@ QOS = {
     "head/state": "state: DROP, express",
     "features/stream": "state: DROP, express",
     "controller/status": "state: DROP, express",
+    "controller/calibration": "state: DROP, express",
     "arm/stop": "command: reliable, BLOCK, real-time, express",
     "sim/actuate": "command: reliable, BLOCK, real-time, express",
     "sim/control": "command: reliable, BLOCK, real-time, express",
@@ -47,6 +48,7 @@ KEYS: list[tuple[str, str, str]] = [
     ("features_measure", "query", "MeasureRequest -> Features"),
     ("servo_status", "pub/sub", "ServoStatus"),
     ("controller_job", "query", "JobRequest -> JobReply"),
+    ("calibration", "pub/sub", "Calibrated"),
     ("health_all", "pub/sub + query", "Health (query with Ping)"),
     ("alive_all", "liveliness", "token per service"),
     ("sim_joints", "pub/sub", "SimJoints (simulator only)"),
@@ -79,8 +81,9 @@ def document() -> str:
     for attr, kind, payload in KEYS:
         k = getattr(keys, attr)
         suffix = k.split("/", 2)[2]
-        qos = QOS.get(suffix, "command: reliable, BLOCK, real-time, express" if kind == "query"
-                      else "")
+        qos = QOS.get(
+            suffix, "command: reliable, BLOCK, real-time, express" if kind == "query" else ""
+        )
         out.append(f"| `{k.replace('CELL', '<cell>')}` | {kind} | {payload} | {qos} |")
     out += ["", "## Messages", ""]
     _, components = msgspec.json.schema_components(ALL_MESSAGES)

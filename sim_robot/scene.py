@@ -141,7 +141,9 @@ class SceneConfig:
     head_distance_m: float = 1.40
     head_elevation_deg: float = 15.0
     timestep_s: float = 0.002
-    f_number: float = 4.0
+    f_number: float = 1.4
+    """A bright lens: its depth of field (blur circle <= 1 px) spans about -130..+125 mm
+    around the working-space centre, so the field of sharp view is measurable in reach."""
     # Objects area on the table (z = 0) watched by the overhead camera (not in the ws).
     objects_area_centre_m: tuple[float, float] = (0.50, 0.45)
     objects_area_size_m: tuple[float, float] = (0.30, 0.40)

@@ -112,9 +112,11 @@ class World:
         m = self.ph.model
         J = mujoco.mjtObj.mjOBJ_JOINT
         self._grip_dof = np.array(
-            [m.jnt_dofadr[mujoco.mj_name2id(m, J, n)] for n in names.GRIPPER_JOINTS])
+            [m.jnt_dofadr[mujoco.mj_name2id(m, J, n)] for n in names.GRIPPER_JOINTS]
+        )
         self._head_dof = np.array(
-            [m.jnt_dofadr[mujoco.mj_name2id(m, J, n)] for n in names.HEAD_JOINTS])
+            [m.jnt_dofadr[mujoco.mj_name2id(m, J, n)] for n in names.HEAD_JOINTS]
+        )
 
     # -------------------------------------------------------------- intake
 

@@ -10,11 +10,11 @@ import pytest
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from protocol.bus import Bus, BusConfig  # noqa: E402
-from protocol.keys import CellKeys  # noqa: E402
-from vservo.client import CellClient  # noqa: E402
-from vservo.evaluate import TruthHistory  # noqa: E402
-from vservo.launcher import CellLauncher  # noqa: E402
+from protocol.bus import Bus, BusConfig
+from protocol.keys import CellKeys
+from vservo.client import CellClient
+from vservo.evaluate import TruthHistory
+from vservo.launcher import CellLauncher
 
 
 class CellHandle:

@@ -104,8 +104,7 @@ class Calibration:
     def head_state(self) -> HeadState:
         return HeadState(**self.head)
 
-    def head_moved(self, now: HeadState, tol_rad: float = 1e-3, tol_m: float = 1e-4
-                   ) -> list[str]:
+    def head_moved(self, now: HeadState, tol_rad: float = 1e-3, tol_m: float = 1e-4) -> list[str]:
         """Which head axes differ from the calibration's (empty if none)."""
         ref = self.head_state()
         out = []
@@ -115,8 +114,9 @@ class Calibration:
         for name in ("focal_length_m",):
             for i in range(2):
                 if abs(getattr(now, name)[i] - getattr(ref, name)[i]) > tol_m:
-                    out.append(f"{name}[{i}] {getattr(ref, name)[i]:.4f} ->"
-                               f" {getattr(now, name)[i]:.4f}")
+                    out.append(
+                        f"{name}[{i}] {getattr(ref, name)[i]:.4f} -> {getattr(now, name)[i]:.4f}"
+                    )
         return out
 
     def to_json(self) -> dict[str, Any]:
@@ -163,36 +163,53 @@ def load(path: str = DEFAULT_PATH) -> Calibration:
         with open(path) as fh:
             raw = json.load(fh)
     except (OSError, json.JSONDecodeError) as exc:
-        raise CalibrationError(f"calibration file {path!r} is unreadable or corrupt ({exc});"
-                               f" {HOW_TO}") from None
+        raise CalibrationError(
+            f"calibration file {path!r} is unreadable or corrupt ({exc}); {HOW_TO}"
+        ) from None
     if not isinstance(raw, dict) or raw.get("format") != FORMAT:
         raise CalibrationError(f"{path!r} is not a vservo calibration file; {HOW_TO}")
     if raw.get("version") != VERSION:
         raise CalibrationError(
             f"{path!r} has calibration format version {raw.get('version')}, this build reads"
-            f" {VERSION}; {HOW_TO}")
+            f" {VERSION}; {HOW_TO}"
+        )
     try:
         cams = []
         for i, c in enumerate(raw["cameras"]):
-            cams.append(CameraCalibration(
-                name=str(c["name"]), M=_finite_matrix(c["M"], f"{path}: camera {i}"),
-                rms_px=float(c["rms_px"]), max_px=float(c["max_px"]), n_used=int(c["n_used"]),
-                rejected=list(c.get("rejected", [])), axis=_axis(c.get("axis")),
-                sharp_view=_sharp(c.get("sharp_view"))))
+            cams.append(
+                CameraCalibration(
+                    name=str(c["name"]),
+                    M=_finite_matrix(c["M"], f"{path}: camera {i}"),
+                    rms_px=float(c["rms_px"]),
+                    max_px=float(c["max_px"]),
+                    n_used=int(c["n_used"]),
+                    rejected=list(c.get("rejected", [])),
+                    axis=_axis(c.get("axis")),
+                    sharp_view=_sharp(c.get("sharp_view")),
+                )
+            )
         if len(cams) != 2:
             raise CalibrationError(f"{path!r}: expected 2 cameras, found {len(cams)}; {HOW_TO}")
         head = dict(raw["head"])
         HeadState(**head)  # validates the fields
-        if not all(math.isfinite(float(v)) for v in (head["pan_rad"], head["tilt_rad"],
-                                                    head["vergence_rad"])):
+        if not all(
+            math.isfinite(float(v))
+            for v in (head["pan_rad"], head["tilt_rad"], head["vergence_rad"])
+        ):
             raise CalibrationError(f"{path!r}: head state is not finite")
-        return Calibration(cameras=cams, head=head, samples=int(raw["samples"]),
-                           samples_used=int(raw["samples_used"]), created=str(raw["created"]),
-                           cell=str(raw.get("cell", "sim")),
-                           image_size=list(raw.get("image_size", [640, 480])),
-                           notes=list(raw.get("notes", [])))
+        return Calibration(
+            cameras=cams,
+            head=head,
+            samples=int(raw["samples"]),
+            samples_used=int(raw["samples_used"]),
+            created=str(raw["created"]),
+            cell=str(raw.get("cell", "sim")),
+            image_size=list(raw.get("image_size", [640, 480])),
+            notes=list(raw.get("notes", [])),
+        )
     except CalibrationError:
         raise
     except (KeyError, TypeError, ValueError) as exc:
-        raise CalibrationError(f"calibration file {path!r} is malformed ({type(exc).__name__}:"
-                               f" {exc}); {HOW_TO}") from None
+        raise CalibrationError(
+            f"calibration file {path!r} is malformed ({type(exc).__name__}: {exc}); {HOW_TO}"
+        ) from None

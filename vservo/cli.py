@@ -231,11 +231,16 @@ def demo(
     time_scale: Annotated[float, typer.Option(help="1 real time, 0 fast")] = 1.0,
     runs: str = "runs",
     port: Annotated[int, typer.Option(help="router port (0: pick a free one)")] = 0,
+    calibrate: Annotated[
+        bool, typer.Option(help="also calibrate (45) and servo to the spot")
+    ] = True,
 ) -> None:
     """Start everything, tour the working space's corners and centre, report, stop."""
     from vservo.demo import run_demo
 
-    code = run_demo(runs=runs, time_scale=time_scale, port=port or None, console=console)
+    code = run_demo(
+        runs=runs, time_scale=time_scale, port=port or None, console=console, calibrate=calibrate
+    )
     raise typer.Exit(code)
 
 
@@ -257,7 +262,9 @@ def experiment_calibration(
     try:
         counts = tuple(int(v) for v in samples.split(","))
     except ValueError:
-        raise typer.BadParameter(f"--samples must be integers like 8,45,225, got {samples!r}")
+        raise typer.BadParameter(
+            f"--samples must be integers like 8,45,225, got {samples!r}"
+        ) from None
     if not counts or any(n not in (8, 45, 225) for n in counts):
         raise typer.BadParameter("--samples: each count must be 8, 45 or 225")
     if not 0 < s <= 2:

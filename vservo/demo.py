@@ -11,10 +11,10 @@ from typing import Any
 from rich.console import Console
 from rich.table import Table
 
-from protocol.bus import Bus, BusConfig
-from protocol.keys import CellKeys
 from vservo import __version__
-from vservo.evaluate import LatencyProbe, TruthHistory, evaluate_samples
+from vservo import calibration as calib
+from vservo.evaluate import LatencyProbe, evaluate_samples
+from vservo.experiments import Lab, evaluate_calibration, servo_to_spot
 from vservo.launcher import CellLauncher
 
 
@@ -29,6 +29,7 @@ def run_demo(
     time_scale: float = 1.0,
     port: int | None = None,
     console: Console | None = None,
+    calibrate: bool = True,
 ) -> int:
     console = console or Console(stderr=True)
     run_dir = os.path.abspath(os.path.join(runs, time.strftime("%Y%m%d-%H%M%S") + "-demo"))
@@ -40,7 +41,12 @@ def run_demo(
         "host": platform.node(),
         "run_dir": run_dir,
     }
-    launcher = CellLauncher(run_dir, port=port, time_scale=time_scale)
+    launcher = CellLauncher(
+        run_dir,
+        port=port,
+        time_scale=time_scale,
+        service_args={"controller": ["--calibration", os.path.join(run_dir, "calibration.json")]},
+    )
     code = 1
     try:
         with console.status("starting router, world and services ..."):
@@ -52,25 +58,45 @@ def run_demo(
         )
         from vservo.cli import run_job
 
-        with Bus(BusConfig(connect=(launcher.endpoint,)), CellKeys(launcher.cell), "demo") as bus:
-            truth = TruthHistory(bus)
-            latency = LatencyProbe(bus)
-            truth.latest(10.0)
-            reply = run_job(bus, "tour", {}, run_dir, total=9)
+        lb = Lab(launcher.endpoint, launcher.cell, run_dir)
+        try:
+            latency = LatencyProbe(lb.bus)
+            reply = run_job(lb.bus, "tour", {}, run_dir, total=9)
             report["job"] = {
                 "name": "tour",
                 "ok": reply.ok,
                 "message": reply.message,
                 "summary": dict(reply.summary),
             }
+            ok = reply.ok
             if reply.ok:
                 with open(reply.result_path) as fh:
                     samples = json.load(fh)["samples"]
-                ev = evaluate_samples(samples, truth)
-                report["evaluation"] = ev
+                report["evaluation"] = evaluate_samples(samples, lb.truth)
             report["latency"] = latency.summary()
+            if ok and calibrate:
+                cal_path = os.path.join(run_dir, "calibration.json")
+                reply = run_job(
+                    lb.bus, "calibrate", {"samples": 45, "output": cal_path}, run_dir, total=45
+                )
+                report["calibration"] = {
+                    "ok": reply.ok,
+                    "message": reply.message,
+                    "summary": dict(reply.summary),
+                }
+                ok = reply.ok
+                if reply.ok:
+                    cal = calib.load(cal_path)
+                    report["calibration"]["vs_truth"] = evaluate_calibration(cal, lb.truth.latest())
+                    with console.status("servoing the hand tip onto the light spot ..."):
+                        servo = servo_to_spot(lb, cal_path, s=0.5)
+                    servo.pop("cycles", None)
+                    report["light_spot_servo"] = servo
+                    ok = servo["ok"]
+        finally:
+            lb.close()
         report["process_exits"] = [e.__dict__ for e in launcher.events]
-        code = 0 if reply.ok and not launcher.events else 1
+        code = 0 if ok and not launcher.events else 1
     except KeyboardInterrupt:
         console.print("[yellow]interrupted[/]")
         report["interrupted"] = True
@@ -112,6 +138,28 @@ def _print_summary(console: Console, report: dict[str, Any]) -> None:
     if lat:
         t.add_row("capture -> features rx", _fmt(lat["capture_to_features_rx_ms"], "ms"))
         t.add_row("capture -> features done", _fmt(lat["capture_to_features_done_ms"], "ms"))
+    c = report.get("calibration")
+    if c:
+        t.add_row(
+            "calibration (45 samples)",
+            f"{'ok' if c['ok'] else 'FAILED'} {c['summary']} {c['message']}",
+        )
+        for cam, row in c.get("vs_truth", {}).items():
+            t.add_row(
+                f"  {cam} camera vs truth",
+                f"reprojection RMS {row['reprojection_rms_px']:.3f} px; M vs true"
+                f" {row['M_vs_true_projection_rms_px']:.3f} px; axis"
+                f" {row.get('axis_angle_deg', float('nan')):.3f} deg,"
+                f" {row.get('axis_offset_at_centre_mm', float('nan')):.2f} mm",
+            )
+    sv = report.get("light_spot_servo")
+    if sv:
+        e = sv["abs_error_mm"]
+        t.add_row(
+            "light-spot servo (s = 0.5)",
+            f"{'converged' if sv['ok'] else 'FAILED'} in {sv['summary'].get('cycles', '-')}"
+            f" cycles; |error| ({e[0]:.2f}, {e[1]:.2f}, {e[2]:.2f}) mm {sv['message']}",
+        )
     if report.get("process_exits"):
         t.add_row("process exits", str(report["process_exits"]))
     if report.get("error"):

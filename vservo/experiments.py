@@ -12,8 +12,8 @@ from __future__ import annotations
 import json
 import os
 import time
-from contextlib import contextmanager
 from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -49,16 +49,21 @@ class Lab:
         if p_base_m is None:
             self.scene.put(SimControl(header=self.bus.header(), hide_light_spot=True))
         else:
-            self.scene.put(SimControl(header=self.bus.header(),
-                                      light_spot_base_m=tuple(float(v) for v in p_base_m)))  # type: ignore[arg-type]
+            self.scene.put(
+                SimControl(
+                    header=self.bus.header(), light_spot_base_m=tuple(float(v) for v in p_base_m)
+                )
+            )  # type: ignore[arg-type]
         # Wait until the world shows it, so the next capture sees the new scene.
         deadline = time.monotonic() + 3.0
         while time.monotonic() < deadline:
             t = self.truth.latest()
             shown = t.light_spot_base_m
             if (p_base_m is None and shown is None) or (
-                    p_base_m is not None and shown is not None
-                    and np.allclose(shown, p_base_m, atol=1e-9)):
+                p_base_m is not None
+                and shown is not None
+                and np.allclose(shown, p_base_m, atol=1e-9)
+            ):
                 time.sleep(0.05)
                 return
             time.sleep(0.02)
@@ -69,8 +74,13 @@ class Lab:
 
 
 @contextmanager
-def lab(run_dir: str, connect: str | None = None, cell: str = "sim", time_scale: float = 1.0,
-        console: Console | None = None) -> Iterator[Lab]:
+def lab(
+    run_dir: str,
+    connect: str | None = None,
+    cell: str = "sim",
+    time_scale: float = 1.0,
+    console: Console | None = None,
+) -> Iterator[Lab]:
     """A Lab on a running cell (``connect``), or on a cell started for the experiment."""
     if connect:
         lb = Lab(connect, cell, run_dir)
@@ -111,15 +121,20 @@ def evaluate_calibration(cal: calib.Calibration, t: TruthState) -> dict[str, Any
         est = decompose(cc.matrix)
         dproj = np.linalg.norm(project(cc.matrix, grid) - project(P_true, grid), axis=1)
         row: dict[str, Any] = {
-            "reprojection_rms_px": cc.rms_px, "reprojection_max_px": cc.max_px,
-            "n_used": cc.n_used, "rejected": len(cc.rejected),
-            "M_vs_true_projection_rms_px": float(np.sqrt(np.mean(dproj ** 2))),
+            "reprojection_rms_px": cc.rms_px,
+            "reprojection_max_px": cc.max_px,
+            "n_used": cc.n_used,
+            "rejected": len(cc.rejected),
+            "M_vs_true_projection_rms_px": float(np.sqrt(np.mean(dproj**2))),
             "M_vs_true_projection_max_px": float(dproj.max()),
-            "fx_px": [est.fx, float(K_true[0, 0])], "fy_px": [est.fy, float(K_true[1, 1])],
-            "cx_px": [est.cx, float(K_true[0, 2])], "cy_px": [est.cy, float(K_true[1, 2])],
+            "fx_px": [est.fx, float(K_true[0, 0])],
+            "fy_px": [est.fy, float(K_true[1, 1])],
+            "cx_px": [est.cx, float(K_true[0, 2])],
+            "cy_px": [est.cy, float(K_true[1, 2])],
             "skew": est.skew,
-            "centre_error_mm": float(np.linalg.norm(est.C - np.array(
-                t.cameras[cam].centre_base_m)) * 1e3),
+            "centre_error_mm": float(
+                np.linalg.norm(est.C - np.array(t.cameras[cam].centre_base_m)) * 1e3
+            ),
         }
         if cc.axis is not None:
             est_axis = Line(np.array(cc.axis.point_base_m), np.array(cc.axis.direction_base))
@@ -135,24 +150,39 @@ def evaluate_calibration(cal: calib.Calibration, t: TruthState) -> dict[str, Any
     return out
 
 
-def servo_to_spot(lb: Lab, cal_path: str, *, s: float = 0.5, eta: float = 0.3,
-                  max_cycles: int = 30, start_offset_m: tuple[float, float, float] =
-                  SERVO_START_OFFSET_M, goal: np.ndarray | None = None) -> dict[str, Any]:
+def servo_to_spot(
+    lb: Lab,
+    cal_path: str,
+    *,
+    s: float = 0.5,
+    eta: float = 0.3,
+    max_cycles: int = 30,
+    start_offset_m: tuple[float, float, float] = SERVO_START_OFFSET_M,
+    goal: np.ndarray | None = None,
+) -> dict[str, Any]:
     """Section 10's task: hand tip from a start place onto a light spot at ``goal``."""
     goal = np.array(WORKING_SPACE.centre_base_m) if goal is None else goal
     start = goal + np.array(start_offset_m)
     lb.light_spot(None)
     lb.client.move_to(start)
     lb.light_spot(goal)
-    reply = lb.client.job("servo_spot", {"calibration": cal_path, "s": s, "eta": eta,
-                                         "max_cycles": max_cycles},
-                          run_dir=lb.run_dir)
+    reply = lb.client.job(
+        "servo_spot",
+        {"calibration": cal_path, "s": s, "eta": eta, "max_cycles": max_cycles},
+        run_dir=lb.run_dir,
+    )
     tip = np.array(lb.truth.at(time.time_ns()).p_tip_base_m)
     err = (tip - goal) * 1e3
-    result: dict[str, Any] = {"ok": reply.ok, "message": reply.message,
-                              "summary": dict(reply.summary), "goal_base_m": goal.tolist(),
-                              "start_base_m": start.tolist(), "final_tip_base_m": tip.tolist(),
-                              "error_mm": err.tolist(), "abs_error_mm": np.abs(err).tolist()}
+    result: dict[str, Any] = {
+        "ok": reply.ok,
+        "message": reply.message,
+        "summary": dict(reply.summary),
+        "goal_base_m": goal.tolist(),
+        "start_base_m": start.tolist(),
+        "final_tip_base_m": tip.tolist(),
+        "error_mm": err.tolist(),
+        "abs_error_mm": np.abs(err).tolist(),
+    }
     path = os.path.join(lb.run_dir, "servo_spot.json")
     if os.path.exists(path):
         with open(path) as fh:
@@ -162,10 +192,14 @@ def servo_to_spot(lb: Lab, cal_path: str, *, s: float = 0.5, eta: float = 0.3,
     return result
 
 
-def run_calibration_experiment(run_dir: str, samples: tuple[int, ...] = (8, 45, 225),
-                               connect: str | None = None, cell: str = "sim",
-                               s: float = 0.5, console: Console | None = None
-                               ) -> dict[str, Any]:
+def run_calibration_experiment(
+    run_dir: str,
+    samples: tuple[int, ...] = (8, 45, 225),
+    connect: str | None = None,
+    cell: str = "sim",
+    s: float = 0.5,
+    console: Console | None = None,
+) -> dict[str, Any]:
     console = console or Console(stderr=True)
     os.makedirs(run_dir, exist_ok=True)
     results: dict[str, Any] = {"started": time.strftime("%FT%T%z"), "s": s, "rows": {}}
@@ -176,10 +210,14 @@ def run_calibration_experiment(run_dir: str, samples: tuple[int, ...] = (8, 45, 
             cal_path = os.path.join(run_dir, f"calibration_{n}.json")
             t0 = time.monotonic()
             lb.light_spot(None)
-            reply = run_job(lb.bus, "calibrate", {"samples": n, "output": cal_path}, run_dir,
-                            total=None)
-            row: dict[str, Any] = {"calibrate_ok": reply.ok, "message": reply.message,
-                                   "calibration_wall_s": round(time.monotonic() - t0, 1)}
+            reply = run_job(
+                lb.bus, "calibrate", {"samples": n, "output": cal_path}, run_dir, total=None
+            )
+            row: dict[str, Any] = {
+                "calibrate_ok": reply.ok,
+                "message": reply.message,
+                "calibration_wall_s": round(time.monotonic() - t0, 1),
+            }
             if reply.ok:
                 cal = calib.load(cal_path)
                 row["cameras"] = evaluate_calibration(cal, lb.truth.latest())
@@ -201,17 +239,25 @@ def _row_text(row: dict[str, Any]) -> str:
     if not row.get("calibrate_ok"):
         return f"calibration failed: {row.get('message')}"
     e = row["servo"]["abs_error_mm"]
-    return (f"RMS {row['cameras']['left']['reprojection_rms_px']:.3f}/"
-            f"{row['cameras']['right']['reprojection_rms_px']:.3f} px, servo error "
-            f"({e[0]:.2f}, {e[1]:.2f}, {e[2]:.2f}) mm")
+    return (
+        f"RMS {row['cameras']['left']['reprojection_rms_px']:.3f}/"
+        f"{row['cameras']['right']['reprojection_rms_px']:.3f} px, servo error "
+        f"({e[0]:.2f}, {e[1]:.2f}, {e[2]:.2f}) mm"
+    )
+
+
+def _start() -> np.ndarray:
+    return np.round(np.array(WORKING_SPACE.centre_base_m) + SERVO_START_OFFSET_M, 3)
 
 
 def calibration_markdown(results: dict[str, Any]) -> str:
     lines = [
-        "# Calibration experiment (Sections 4, 5, 10)", "",
+        "# Calibration experiment (Sections 4, 5, 10)",
+        "",
         f"Servo factor s = {results['s']}; goal: a light spot at the working-space centre;"
-        f" start {np.round(np.array(WORKING_SPACE.centre_base_m) + SERVO_START_OFFSET_M, 3).tolist()} m.",
-        "Camera figures are left / right. fx, cx: estimated (true).", "",
+        f" start {_start().tolist()} m.",
+        "Camera figures are left / right. fx, cx: estimated (true).",
+        "",
         "| samples | reproj. RMS px | M vs true, RMS px | fx px | cx, cy px | centre err mm |"
         " axis angle deg | axis offset mm | servo cycles | servo error (dX, dY, dZ) mm |"
         " paper Table 1 (dX, dY, dZ) mm |",
@@ -232,10 +278,12 @@ def calibration_markdown(results: dict[str, Any]) -> str:
         lines.append(
             f"| {n} | {two('reprojection_rms_px')} | {two('M_vs_true_projection_rms_px')} |"
             f" {L['fx_px'][0]:.1f} ({L['fx_px'][1]:.1f}) |"
-            f" {L['cx_px'][0]:.1f}, {L['cy_px'][0]:.1f} ({L['cx_px'][1]:.1f}, {L['cy_px'][1]:.1f}) |"
+            f" {L['cx_px'][0]:.1f}, {L['cy_px'][0]:.1f}"
+            f" ({L['cx_px'][1]:.1f}, {L['cy_px'][1]:.1f}) |"
             f" {two('centre_error_mm', '{:.1f}')} | {two('axis_angle_deg')} |"
             f" {two('axis_offset_at_centre_mm', '{:.2f}')} | {sv['summary'].get('cycles', '-')} |"
-            f" ({e[0]:.2f}, {e[1]:.2f}, {e[2]:.2f}) | {paper.get(n, '-')} |")
+            f" ({e[0]:.2f}, {e[1]:.2f}, {e[2]:.2f}) | {paper.get(n, '-')} |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -249,11 +297,15 @@ def _plot_servo(results: dict[str, Any], path: str) -> None:
     for n, row in results["rows"].items():
         cyc = row.get("servo", {}).get("cycles")
         if cyc:
-            ax.semilogy([c["cycle"] for c in cyc], [max(c["error_norm"], 1e-3) for c in cyc],
-                        marker="o", label=f"{n} samples")
+            ax.semilogy(
+                [c["cycle"] for c in cyc],
+                [max(c["error_norm"], 1e-3) for c in cyc],
+                marker="o",
+                label=f"{n} samples",
+            )
     ax.set_xlabel("servo cycle")
     ax.set_ylabel("||Q* - Q|| (px, both images)")
-    ax.set_title("Hand tip onto the light spot, s = %.2f" % results["s"])
+    ax.set_title("Hand tip onto the light spot, s = {:.2f}".format(results["s"]))
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
     fig.tight_layout()
@@ -263,8 +315,14 @@ def _plot_servo(results: dict[str, Any], path: str) -> None:
 
 def _print(console: Console, results: dict[str, Any]) -> None:
     t = Table(title="calibration experiment")
-    for col in ("samples", "RMS px (L/R)", "axis angle deg (L/R)", "axis offset mm (L/R)",
-                "servo |error| mm", "cycles"):
+    for col in (
+        "samples",
+        "RMS px (L/R)",
+        "axis angle deg (L/R)",
+        "axis offset mm (L/R)",
+        "servo |error| mm",
+        "cycles",
+    ):
         t.add_column(col)
     for n, row in results["rows"].items():
         if not row.get("calibrate_ok"):
@@ -272,10 +330,14 @@ def _print(console: Console, results: dict[str, Any]) -> None:
             continue
         L, R = row["cameras"]["left"], row["cameras"]["right"]
         e = row["servo"]["abs_error_mm"]
-        t.add_row(n, f"{L['reprojection_rms_px']:.3f}/{R['reprojection_rms_px']:.3f}",
-                  f"{L.get('axis_angle_deg', float('nan')):.3f}/{R.get('axis_angle_deg', float('nan')):.3f}",
-                  f"{L.get('axis_offset_at_centre_mm', float('nan')):.2f}/"
-                  f"{R.get('axis_offset_at_centre_mm', float('nan')):.2f}",
-                  f"({e[0]:.2f}, {e[1]:.2f}, {e[2]:.2f})",
-                  str(row["servo"]["summary"].get("cycles", "-")))
+        t.add_row(
+            n,
+            f"{L['reprojection_rms_px']:.3f}/{R['reprojection_rms_px']:.3f}",
+            f"{L.get('axis_angle_deg', float('nan')):.3f}/"
+            f"{R.get('axis_angle_deg', float('nan')):.3f}",
+            f"{L.get('axis_offset_at_centre_mm', float('nan')):.2f}/"
+            f"{R.get('axis_offset_at_centre_mm', float('nan')):.2f}",
+            f"({e[0]:.2f}, {e[1]:.2f}, {e[2]:.2f})",
+            str(row["servo"]["summary"].get("cycles", "-")),
+        )
     console.print(t)

@@ -24,7 +24,14 @@ import numpy as np
 
 from protocol.bus import Bus, BusConfig
 from protocol.keys import CellKeys
-from protocol.messages import ArmStateMsg, Features, HeadStateMsg, ServoStatus, StereoFrame
+from protocol.messages import (
+    ArmStateMsg,
+    Calibrated,
+    Features,
+    HeadStateMsg,
+    ServoStatus,
+    StereoFrame,
+)
 from vservo.runtime import base_parser, setup_logging
 
 log = logging.getLogger("vservo.recorder")
@@ -76,6 +83,7 @@ class Recorder:
         bus.subscribe(k.arm_state, ArmStateMsg, self.on_arm, latest_only=True)
         bus.subscribe(k.head_state, HeadStateMsg, self.on_head, latest_only=True)
         bus.subscribe(k.servo_status, ServoStatus, self.on_status, depth=256)
+        bus.subscribe(k.calibration, Calibrated, self.on_calibrated, depth=8)
 
     def _time(self, stamp_ns: int) -> None:
         self.rr.set_time("time", timestamp=stamp_ns * 1e-9)
@@ -155,6 +163,50 @@ class Recorder:
                     f"base/{st.task}_stops",
                     self.rr.Points3D([st.state], radii=0.003, colors=[(60, 200, 60)]),
                 )
+
+    def on_calibrated(self, c: Calibrated) -> None:
+        """The samples (coloured by reprojection error), optical axes and camera centres."""
+        with self.lock:
+            self._time(c.header.stamp_ns)
+            if c.samples_base_m:
+                res = np.nan_to_num(np.array(c.residuals_px).max(axis=1), nan=0.0)
+                hot = np.clip(res / 0.5, 0.0, 1.0)
+                colours = np.column_stack([255 * hot, 255 * (1 - hot), 80 + 0 * hot]).astype(
+                    np.uint8
+                )
+                self.rr.log(
+                    "base/calibration/samples",
+                    self.rr.Points3D(
+                        c.samples_base_m,
+                        radii=0.003,
+                        colors=colours,
+                        labels=[f"{r:.2f} px" for r in res],
+                    ),
+                )
+            for cam in c.cameras:
+                M = np.array(cam.M).reshape(3, 4)
+                centre = np.linalg.svd(M)[2][-1]
+                centre = centre[:3] / centre[3]
+                self.rr.log(
+                    f"base/calibration/{cam.name}/centre",
+                    self.rr.Points3D([centre], radii=0.01, labels=[f"{cam.name} camera (from M)"]),
+                )
+                if cam.axis_p1_base_m is not None and cam.axis_p2_base_m is not None:
+                    p1, p2 = np.array(cam.axis_p1_base_m), np.array(cam.axis_p2_base_m)
+                    d = (p2 - p1) / np.linalg.norm(p2 - p1)
+                    far = p2 + 0.3 * d
+                    self.rr.log(
+                        f"base/calibration/{cam.name}/optical_axis",
+                        self.rr.LineStrips3D(
+                            [[centre.tolist(), far.tolist()]],
+                            radii=0.0015,
+                            labels=[f"{cam.name} optical axis (servoed)"],
+                        ),
+                    )
+                    self.rr.log(
+                        f"base/calibration/{cam.name}/axis_points",
+                        self.rr.Points3D([p1, p2], radii=0.005, colors=[(255, 200, 0)]),
+                    )
 
     def close(self) -> None:
         with self.lock:

@@ -31,7 +31,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--driver", default="sim", help="registered arm driver (default: sim)")
     p.add_argument("--max-speed-m-s", type=float, default=0.25, help="hand-tip speed limit")
     p.add_argument(
-        "--box-margin-m", type=float, default=ARM_BOX_MARGIN_M,
+        "--box-margin-m",
+        type=float,
+        default=ARM_BOX_MARGIN_M,
         help="allowed margin around the working space",
     )
     return p

@@ -18,13 +18,14 @@ hand until ``||Q* - Q|| <= eta`` (or a cycle limit).
 from __future__ import annotations
 
 import logging
+import os
 import time
 from dataclasses import asdict
 from typing import Any
 
 import numpy as np
 
-from protocol.messages import Features, ServoStatus
+from protocol.messages import Calibrated, CalibratedCamera, Features, ServoStatus
 from services.controller.jobs import JOBS, JobContext, Params, _write, collect_samples
 from vservo import calibration as calib
 from vservo.cell import ARM_BOX, WORKING_SPACE
@@ -62,12 +63,13 @@ def _float(params: Params, name: str, default: float, lo: float, hi: float) -> f
 def sample_places(params: Params) -> np.ndarray:
     """(N, 3) stopping places: ``samples`` = 8, 45, 225, or a grid ``nx``, ``ny``, ``nz``."""
     if any(k in params for k in ("nx", "ny", "nz")):
-        n = [_int(params, k, 3, 2, 25) for k in ("nx", "ny", "nz")]
+        n = [_int(params, k, 3, 1, 25) for k in ("nx", "ny", "nz")]
         return WORKING_SPACE.grid(*n)
     samples = params.get("samples", 45)
     if samples not in SAMPLE_GRIDS:
-        raise ServoError(f"samples must be one of {sorted(SAMPLE_GRIDS)} (or give nx, ny, nz),"
-                         f" got {samples!r}")
+        raise ServoError(
+            f"samples must be one of {sorted(SAMPLE_GRIDS)} (or give nx, ny, nz), got {samples!r}"
+        )
     grid = SAMPLE_GRIDS[int(samples)]
     return WORKING_SPACE.corners() if grid is None else WORKING_SPACE.grid(*grid)
 
@@ -75,19 +77,18 @@ def sample_places(params: Params) -> np.ndarray:
 def _tip(f: Features, cam: int, min_conf: float) -> np.ndarray:
     p = f.get("hand_tip", cam)
     if p is None or not p.found:
-        raise ServoError(f"hand tip not found in camera {cam}:"
-                         f" {p.reason if p else 'no result'}")
+        raise ServoError(f"hand tip not found in camera {cam}: {p.reason if p else 'no result'}")
     if p.confidence < min_conf:
-        raise ServoError(f"hand tip in camera {cam} has confidence {p.confidence:.2f} <"
-                         f" {min_conf:.2f}")
+        raise ServoError(
+            f"hand tip in camera {cam} has confidence {p.confidence:.2f} < {min_conf:.2f}"
+        )
     return np.array([p.x_px, p.y_px])
 
 
 def _spot(f: Features, cam: int) -> np.ndarray:
     p = f.get("light_spot", cam)
     if p is None or not p.found:
-        raise ServoError(f"light spot not found in camera {cam}:"
-                         f" {p.reason if p else 'no result'}")
+        raise ServoError(f"light spot not found in camera {cam}: {p.reason if p else 'no result'}")
     return np.array([p.x_px, p.y_px])
 
 
@@ -117,52 +118,100 @@ class ArmStepper:
 
 
 def _publish_cycle(ctx: JobContext, task: str, rec: CycleRecord, p_base: np.ndarray) -> None:
-    ctx.publish(ServoStatus(
-        header=ctx.header(stage="control"), task=task, cycle=rec.cycle,
-        q=[float(v) for v in rec.q], q_star=[float(v) for v in rec.q_star],
-        control=[float(v) for v in rec.control], state=[float(v) for v in p_base],
-        error_norm=float(rec.error_norm), message=f"|Q*-Q| = {rec.error_norm:.2f} px"))
+    ctx.publish(
+        ServoStatus(
+            header=ctx.header(stage="control"),
+            task=task,
+            cycle=rec.cycle,
+            q=[float(v) for v in rec.q],
+            q_star=[float(v) for v in rec.q_star],
+            control=[float(v) for v in rec.control],
+            state=[float(v) for v in p_base],
+            error_norm=float(rec.error_norm),
+            message=f"|Q*-Q| = {rec.error_norm:.2f} px",
+        )
+    )
 
 
 def _cycles_json(res: ServoResult) -> list[dict[str, Any]]:
-    return [{"cycle": c.cycle, "state": c.state.tolist(), "q": c.q.tolist(),
-             "q_star": c.q_star.tolist(), "control": c.control.tolist(),
-             "error_norm": c.error_norm, "gain": c.gain, "applied": c.applied,
-             "stamps": dict(c.stamps)} for c in res.cycles]
+    return [
+        {
+            "cycle": c.cycle,
+            "state": c.state.tolist(),
+            "q": c.q.tolist(),
+            "q_star": c.q_star.tolist(),
+            "control": c.control.tolist(),
+            "error_norm": c.error_norm,
+            "gain": c.gain,
+            "applied": c.applied,
+            "stamps": dict(c.stamps),
+        }
+        for c in res.cycles
+    ]
 
 
-def axis_servo(ctx: JobContext, M: np.ndarray, cam: int, plane_x_m: float, s: float,
-               eta: float, max_cycles: int, image_size: tuple[int, int]
-               ) -> tuple[np.ndarray, ServoResult]:
+def axis_servo(
+    ctx: JobContext,
+    M: np.ndarray,
+    cam: int,
+    plane_x_m: float,
+    s: float,
+    eta: float,
+    max_cycles: int,
+    image_size: tuple[int, int],
+) -> tuple[np.ndarray, ServoResult]:
     """Section 5: servo the hand tip to the image centre of camera ``cam`` on X = const."""
     name = f"axis_cam{cam}_x{plane_x_m:.3f}"
     arm = ArmStepper(ctx, name)
     start = np.array([plane_x_m, *WORKING_SPACE.centre_base_m[1:]])
     arm.move_to(start)
-    task = plane_servo_task(M, plane_x_m, image_size=image_size, s=s, eta=eta,
-                            max_cycles=max_cycles, name=name, divergence_ratio=10.0)
+    task = plane_servo_task(
+        M,
+        plane_x_m,
+        image_size=image_size,
+        s=s,
+        eta=eta,
+        max_cycles=max_cycles,
+        name=name,
+        divergence_ratio=10.0,
+    )
 
     def measure(_cycle: int) -> Measurement:
         f = arm.measure()
-        return Measurement(q=_tip(f, cam, ctx.min_confidence),
-                           stamps={"capture_ns": float(f.capture_ns)})
+        return Measurement(
+            q=_tip(f, cam, ctx.min_confidence), stamps={"capture_ns": float(f.capture_ns)}
+        )
 
     def actuate(c: np.ndarray) -> np.ndarray:
         p = arm.p_base_m + np.array([0.0, c[0], c[1]])
         p[0] = plane_x_m  # the motion is restricted to the plane
         return arm.move_to(p)[1:]
 
-    res = run_servo(task, measure, actuate, arm.p_base_m[1:],
-                    on_cycle=lambda r: _publish_cycle(ctx, name, r, arm.p_base_m))
+    res = run_servo(
+        task,
+        measure,
+        actuate,
+        arm.p_base_m[1:],
+        on_cycle=lambda r: _publish_cycle(ctx, name, r, arm.p_base_m),
+    )
     if not res.converged:
-        raise CalibrationError(f"optical-axis servo of camera {cam} on X = {plane_x_m:.3f} m"
-                               f" failed: {res.reason}")
+        raise CalibrationError(
+            f"optical-axis servo of camera {cam} on X = {plane_x_m:.3f} m failed: {res.reason}"
+        )
     return arm.p_base_m.copy(), res
 
 
-def sharp_view_scan(ctx: JobContext, M: np.ndarray, cam: int, axis_pt: np.ndarray,
-                    axis_dir: np.ndarray, image_size: tuple[int, int], half_range_m: float,
-                    steps: int, threshold: float) -> calib.SharpView:
+def sharp_view_scan(
+    ctx: JobContext,
+    M: np.ndarray,
+    cam: int,
+    axis_pt: np.ndarray,
+    axis_dir: np.ndarray,
+    image_size: tuple[int, int],
+    half_range_m: float,
+    steps: int,
+    threshold: float,
+) -> calib.SharpView:
     """Move the hand along the estimated axis and measure the sharpness at the tip."""
     arm = ArmStepper(ctx, f"sharp_cam{cam}")
     box = ARM_BOX
@@ -178,11 +227,18 @@ def sharp_view_scan(ctx: JobContext, M: np.ndarray, cam: int, axis_pt: np.ndarra
             continue
         offsets.append(float(t))
         values.append(float(v))
-        ctx.status(f"sharp_cam{cam}", len(offsets), p.tolist(), [float(v)],
-                   message=f"offset {t * 1e3:+.0f} mm sharpness {v:.1f}")
+        ctx.status(
+            f"sharp_cam{cam}",
+            len(offsets),
+            p.tolist(),
+            [float(v)],
+            message=f"offset {t * 1e3:+.0f} mm sharpness {v:.1f}",
+        )
     if len(values) < 5:
-        raise CalibrationError(f"field of sharp view of camera {cam}: only {len(values)}"
-                               " sharpness measurements along the axis (hand tip lost?)")
+        raise CalibrationError(
+            f"field of sharp view of camera {cam}: only {len(values)}"
+            " sharpness measurements along the axis (hand tip lost?)"
+        )
     vals = np.array(values)
     offs = np.array(offsets)
     peak = int(np.argmax(vals))
@@ -192,7 +248,8 @@ def sharp_view_scan(ctx: JobContext, M: np.ndarray, cam: int, axis_pt: np.ndarra
     for i in range(peak, 0, -1):
         if vals[i - 1] < limit:
             near = offs[i - 1] + (limit - vals[i - 1]) / (vals[i] - vals[i - 1]) * (
-                offs[i] - offs[i - 1])
+                offs[i] - offs[i - 1]
+            )
             near_b = True
             break
     far, far_b = offs[-1], False
@@ -216,18 +273,25 @@ def sharp_view_scan(ctx: JobContext, M: np.ndarray, cam: int, axis_pt: np.ndarra
         return out
 
     return calib.SharpView(
-        reference_base_m=axis_pt.tolist(), direction_base=axis_dir.tolist(),
-        near_offset_m=float(near), far_offset_m=float(far),
-        near_corners_base_m=rect(float(near)), far_corners_base_m=rect(float(far)),
-        sharpness_threshold=float(threshold), profile_offset_m=offsets,
-        profile_sharpness=values, near_bounded=near_b, far_bounded=far_b)
+        reference_base_m=axis_pt.tolist(),
+        direction_base=axis_dir.tolist(),
+        near_offset_m=float(near),
+        far_offset_m=float(far),
+        near_corners_base_m=rect(float(near)),
+        far_corners_base_m=rect(float(far)),
+        sharpness_threshold=float(threshold),
+        profile_offset_m=offsets,
+        profile_sharpness=values,
+        near_bounded=near_b,
+        far_bounded=far_b,
+    )
 
 
 def job_calibrate(ctx: JobContext, params: Params) -> tuple[str, Params]:
     """Projection matrices, optical axes, fields of sharp view; saved to the calibration file."""
     t0 = time.monotonic()
     places = sample_places(params)
-    path = str(params.get("output", calib.DEFAULT_PATH))
+    path = str(params.get("output", ctx.calibration_path or calib.DEFAULT_PATH))
     x1 = _float(params, "x1", WORKING_SPACE.hi[0] - 0.02, WORKING_SPACE.lo[0], WORKING_SPACE.hi[0])
     x2 = _float(params, "x2", WORKING_SPACE.lo[0] + 0.02, WORKING_SPACE.lo[0], WORKING_SPACE.hi[0])
     if abs(x1 - x2) < 0.05:
@@ -242,26 +306,49 @@ def job_calibrate(ctx: JobContext, params: Params) -> tuple[str, Params]:
 
     samples = collect_samples(ctx, places, "calibrate")
     usable = [s_ for s_ in samples if s_.usable]
-    rejected_places = [[s_.index, f"left: {s_.left['reason']}" if not s_.left["found"]
-                        else f"right: {s_.right['reason']}"] for s_ in samples if not s_.usable]
+    rejected_places = [
+        [
+            s_.index,
+            f"left: {s_.left['reason']}"
+            if not s_.left["found"]
+            else f"right: {s_.right['reason']}",
+        ]
+        for s_ in samples
+        if not s_.usable
+    ]
     for idx, why in rejected_places:
         log.warning("calibration sample %d not used: %s", idx, why)
     if len(usable) < 6:
-        raise CalibrationError(f"only {len(usable)} of {len(samples)} places gave the hand tip"
-                               " in both images; need at least 6")
+        raise CalibrationError(
+            f"only {len(usable)} of {len(samples)} places gave the hand tip"
+            " in both images; need at least 6"
+        )
     P = np.array([s_.p_tip_base_m for s_ in usable])
     cams = []
+    residuals = np.full((len(usable), 2), np.nan)
     for cam, side in enumerate(("left", "right")):
         p = np.array([[s_.__dict__[side]["x_px"], s_.__dict__[side]["y_px"]] for s_ in usable])
         dlt = estimate_projection(P, p)
+        residuals[:, cam] = dlt.residuals_px
         for i, why in dlt.rejected:
             log.warning("camera %s: sample %d rejected as outlier: %s", side, usable[i].index, why)
-        cams.append(calib.CameraCalibration(
-            name=side, M=dlt.M.tolist(), rms_px=float(dlt.rms_px), max_px=float(dlt.max_px),
-            n_used=int(dlt.n_used),
-            rejected=[[usable[i].index, why] for i, why in dlt.rejected] + rejected_places))
-        log.info("M%d: %d samples, reprojection RMS %.3f px, max %.3f px", cam + 1, dlt.n_used,
-                 dlt.rms_px, dlt.max_px)
+        cams.append(
+            calib.CameraCalibration(
+                name=side,
+                M=dlt.M.tolist(),
+                rms_px=float(dlt.rms_px),
+                max_px=float(dlt.max_px),
+                n_used=int(dlt.n_used),
+                rejected=[[usable[i].index, why] for i, why in dlt.rejected] + rejected_places,
+            )
+        )
+        log.info(
+            "M%d: %d samples, reprojection RMS %.3f px, max %.3f px",
+            cam + 1,
+            dlt.n_used,
+            dlt.rms_px,
+            dlt.max_px,
+        )
     if do_axes:
         for cam, cc in enumerate(cams):
             M = cc.matrix
@@ -269,43 +356,83 @@ def job_calibrate(ctx: JobContext, params: Params) -> tuple[str, Params]:
             p2, r2 = axis_servo(ctx, M, cam, x2, s, eta, max_cycles, image_size)
             line = optical_axis(p1, p2)
             cc.axis = calib.AxisEstimate(
-                p1_base_m=p1.tolist(), p2_base_m=p2.tolist(), point_base_m=line.point.tolist(),
+                p1_base_m=p1.tolist(),
+                p2_base_m=p2.tolist(),
+                point_base_m=line.point.tolist(),
                 direction_base=line.direction.tolist(),
                 cycles=[len(r1.cycles), len(r2.cycles)],
-                final_error_px=[r1.final_error, r2.final_error])
-            log.info("camera %d optical axis through %s direction %s (%d + %d cycles)", cam,
-                     np.round(line.point, 4).tolist(), np.round(line.direction, 4).tolist(),
-                     len(r1.cycles), len(r2.cycles))
+                final_error_px=[r1.final_error, r2.final_error],
+            )
+            log.info(
+                "camera %d optical axis through %s direction %s (%d + %d cycles)",
+                cam,
+                np.round(line.point, 4).tolist(),
+                np.round(line.direction, 4).tolist(),
+                len(r1.cycles),
+                len(r2.cycles),
+            )
     if do_sharp:
         for cam, cc in enumerate(cams):
             assert cc.axis is not None
             d = np.array(cc.axis.direction_base)
             mid = 0.5 * (np.array(cc.axis.p1_base_m) + np.array(cc.axis.p2_base_m))
             cc.sharp_view = sharp_view_scan(
-                ctx, cc.matrix, cam, mid, d, image_size,
+                ctx,
+                cc.matrix,
+                cam,
+                mid,
+                d,
+                image_size,
                 half_range_m=_float(params, "sharp_half_range_m", 0.16, 0.02, 0.5),
                 steps=_int(params, "sharp_steps", 17, 5, 101),
-                threshold=_float(params, "sharp_threshold", 0.5, 0.05, 0.95))
+                threshold=_float(params, "sharp_threshold", 0.95, 0.05, 0.999),
+            )
     result = calib.Calibration(
-        cameras=cams, head={k: getattr(head, k) for k in head.__struct_fields__},
-        samples=len(samples), samples_used=len(usable), cell=ctx.client.keys.cell,
-        image_size=list(image_size))
+        cameras=cams,
+        head={k: getattr(head, k) for k in head.__struct_fields__},
+        samples=len(samples),
+        samples_used=len(usable),
+        cell=ctx.client.keys.cell,
+        image_size=list(image_size),
+    )
     result.head = {k: (list(v) if isinstance(v, tuple) else v) for k, v in result.head.items()}
     saved = result.save(path)
+    ctx.announce(
+        Calibrated(
+            header=ctx.header(stage="controller"),
+            path=os.path.abspath(saved),
+            cameras=[
+                CalibratedCamera(
+                    name=c.name,
+                    M=[float(v) for v in np.ravel(c.M)],
+                    rms_px=c.rms_px,
+                    axis_p1_base_m=None if c.axis is None else tuple(c.axis.p1_base_m),  # type: ignore[arg-type]
+                    axis_p2_base_m=None if c.axis is None else tuple(c.axis.p2_base_m),
+                )  # type: ignore[arg-type]
+                for c in cams
+            ],
+            samples_base_m=[tuple(float(v) for v in row) for row in P],  # type: ignore[misc]
+            residuals_px=[tuple(float(v) for v in row) for row in residuals],
+        )
+    )  # type: ignore[misc]
     elapsed = time.monotonic() - t0
     _write(ctx, "calibration_samples.json", {"samples": [asdict(s_) for s_ in samples]})
     _write(ctx, "calibration.json", result.to_json())
     ctx.status("calibrate", len(samples), [], [], message=f"saved {saved}", done=True)
-    summary: Params = {"samples": len(samples), "used": len(usable),
-                       "rms_px_left": round(cams[0].rms_px, 4),
-                       "rms_px_right": round(cams[1].rms_px, 4), "elapsed_s": round(elapsed, 1),
-                       "path": saved}
+    summary: Params = {
+        "samples": len(samples),
+        "used": len(usable),
+        "rms_px_left": round(cams[0].rms_px, 4),
+        "rms_px_right": round(cams[1].rms_px, 4),
+        "elapsed_s": round(elapsed, 1),
+        "path": saved,
+    }
     return saved, summary
 
 
 def job_servo_spot(ctx: JobContext, params: Params) -> tuple[str, Params]:
     """Section 10: servo the hand tip onto the light spot with the stacked Jacobian."""
-    path = str(params.get("calibration", calib.DEFAULT_PATH))
+    path = str(params.get("calibration", ctx.calibration_path or calib.DEFAULT_PATH))
     cal = calib.load(path)
     s = _float(params, "s", 0.5, 0.01, 2.0)
     eta = _float(params, "eta", 0.3, 0.0, 50.0)
@@ -313,38 +440,68 @@ def job_servo_spot(ctx: JobContext, params: Params) -> tuple[str, Params]:
     head = ctx.client.head_state()
     moved = cal.head_moved(head)
     if moved:
-        log.warning("the head moved since calibration (%s): servoing on stale matrices",
-                    "; ".join(moved))
+        log.warning(
+            "the head moved since calibration (%s): servoing on stale matrices", "; ".join(moved)
+        )
     arm = ArmStepper(ctx, "servo_spot")
     f0 = arm.measure(("hand_tip", "light_spot"))
     q_star = np.concatenate([_spot(f0, 0), _spot(f0, 1)])
-    task = stereo_point_task(cal.M1, cal.M2, q_star=q_star, s=s, eta=eta,
-                             max_cycles=max_cycles, name="servo_spot", divergence_ratio=20.0)
+    task = stereo_point_task(
+        cal.M1,
+        cal.M2,
+        q_star=q_star,
+        s=s,
+        eta=eta,
+        max_cycles=max_cycles,
+        name="servo_spot",
+        divergence_ratio=20.0,
+    )
 
     def measure(_cycle: int) -> Measurement:
         f = arm.measure()
         q = np.concatenate([_tip(f, 0, ctx.min_confidence), _tip(f, 1, ctx.min_confidence)])
-        return Measurement(q=q, stamps={"capture_ns": float(f.capture_ns),
-                                        "done_ns": float(arm.done_ns)})
+        return Measurement(
+            q=q, stamps={"capture_ns": float(f.capture_ns), "done_ns": float(arm.done_ns)}
+        )
 
     def actuate(c: np.ndarray) -> np.ndarray:
         return arm.move_to(arm.p_base_m + c)
 
-    res = run_servo(task, measure, actuate, arm.p_base_m,
-                    on_cycle=lambda r: _publish_cycle(ctx, "servo_spot", r, arm.p_base_m))
-    out = _write(ctx, "servo_spot.json", {
-        "converged": res.converged, "status": str(res.status), "reason": res.reason,
-        "final_p_tip_base_m": arm.p_base_m.tolist(), "q_star": q_star.tolist(),
-        "final_error_px": res.final_error, "head_moved": moved, "s": s, "eta": eta,
-        "cycles": _cycles_json(res)})
-    ctx.status("servo_spot", len(res.cycles), arm.p_base_m.tolist(), [], done=True,
-               message=res.reason)
+    res = run_servo(
+        task,
+        measure,
+        actuate,
+        arm.p_base_m,
+        on_cycle=lambda r: _publish_cycle(ctx, "servo_spot", r, arm.p_base_m),
+    )
+    out = _write(
+        ctx,
+        "servo_spot.json",
+        {
+            "converged": res.converged,
+            "status": str(res.status),
+            "reason": res.reason,
+            "final_p_tip_base_m": arm.p_base_m.tolist(),
+            "q_star": q_star.tolist(),
+            "final_error_px": res.final_error,
+            "head_moved": moved,
+            "s": s,
+            "eta": eta,
+            "cycles": _cycles_json(res),
+        },
+    )
+    ctx.status(
+        "servo_spot", len(res.cycles), arm.p_base_m.tolist(), [], done=True, message=res.reason
+    )
     if not res.converged:
         raise ServoError(f"light-spot servo did not converge: {res.reason}")
-    return out, {"cycles": len(res.cycles), "final_error_px": round(res.final_error, 3),
-                 "x_m": float(arm.p_base_m[0]), "y_m": float(arm.p_base_m[1]),
-                 "z_m": float(arm.p_base_m[2])}
-
+    return out, {
+        "cycles": len(res.cycles),
+        "final_error_px": round(res.final_error, 3),
+        "x_m": float(arm.p_base_m[0]),
+        "y_m": float(arm.p_base_m[1]),
+        "z_m": float(arm.p_base_m[2]),
+    }
 
 
 JOBS["calibrate"] = job_calibrate

@@ -14,7 +14,7 @@ import logging
 import os
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
@@ -54,7 +54,10 @@ class JobContext:
     publish: Callable[[ServoStatus], None]
     header: Callable[..., Any]
     min_confidence: float = 0.5
-    progress: list[str] = field(default_factory=list)
+    announce: Callable[[Any], None] = lambda _msg: None
+    """Publishes a job's result message (e.g. :class:`Calibrated`) for recorders."""
+    calibration_path: str = ""
+    """The controller's calibration file (``--calibration``), the default for jobs."""
 
     def status(
         self,

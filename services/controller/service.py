@@ -19,8 +19,9 @@ from protocol.messages import JobReply, JobRequest
 from services.controller import calibrate as _calibrate  # noqa: F401  (registers its jobs)
 from services.controller.config import ControllerConfig
 from services.controller.jobs import JobContext, get_job
+from vservo import calibration as calib
 from vservo.client import CellClient, CommandRejected
-from vservo.errors import UnknownNameError, VservoError
+from vservo.errors import CalibrationError, UnknownNameError, VservoError
 from vservo.runtime import Service
 
 log = logging.getLogger("vservo.controller")
@@ -38,6 +39,8 @@ class ControllerService(Service):
     def setup(self) -> None:
         self.client = CellClient(self.bus)
         self.status_pub = self.bus.publisher(self.keys.servo_status, "state")
+        self.calib_pub = self.bus.publisher(self.keys.calibration, "state")
+        self._load_calibration()
         self.bus.serve(self.keys.controller_job, JobRequest, self.on_job, workers=2)
 
     def on_job(self, req: JobRequest) -> JobReply:
@@ -57,11 +60,15 @@ class ControllerService(Service):
             publish=self.status_pub.put,
             header=self.bus.header,
             min_confidence=self.cfg.min_confidence,
+            announce=self.calib_pub.put,
+            calibration_path=self.cfg.calibration,
         )
         try:
             log.info("job %s started (run dir %s)", req.job, run_dir)
             path, summary = job(ctx, req.params)
             log.info("job %s done: %s", req.job, summary)
+            if req.job == "calibrate":
+                self._load_calibration()
             return JobReply(
                 header=self.bus.header(), job=req.job, ok=True, result_path=path, summary=summary
             )
@@ -73,6 +80,17 @@ class ControllerService(Service):
         finally:
             self.current = ""
             self.busy.release()
+
+    def _load_calibration(self) -> None:
+        """Load the calibration file at start; without one, only calibration jobs can run."""
+        try:
+            cal = calib.load(self.cfg.calibration)
+        except CalibrationError as exc:
+            self.message = str(exc)
+            log.warning("%s", exc)
+            return
+        self.message = f"calibration {self.cfg.calibration} ({cal.created}, {cal.samples} samples)"
+        log.info("loaded %s", self.message)
 
     def _safe_stop(self) -> None:
         try:

@@ -88,7 +88,7 @@ class HandTipDetector:
             x, y, w, h, area = (int(v) for v in stats[i])
             if not self.p.min_finger_area_px <= area <= self.p.max_finger_area_px:
                 continue
-            ys, xs = np.nonzero(labels[y:y + h, x:x + w] == i)
+            ys, xs = np.nonzero(labels[y : y + h, x : x + w] == i)
             pts = np.column_stack([xs + x, ys + y]).astype(np.float64)
             mean = pts.mean(axis=0)
             cov = np.cov((pts - mean).T)
@@ -109,7 +109,7 @@ class HandTipDetector:
     def _pair(self, fingers: list[Finger]) -> tuple[Finger, Finger] | None:
         best: tuple[float, tuple[Finger, Finger]] | None = None
         for i, f in enumerate(fingers):
-            for g in fingers[i + 1:]:
+            for g in fingers[i + 1 :]:
                 a, b = (f, g) if f.cx < g.cx else (g, f)
                 ratio = max(a.length, b.length) / min(a.length, b.length)
                 if ratio > self.p.max_length_ratio:
@@ -124,8 +124,11 @@ class HandTipDetector:
                 if abs(bottom_a - bottom_b) > 0.25 * max(a.length, b.length):
                     continue
                 # Prefer equal, parallel, level fingers.
-                score = (ratio - 1.0) + abs(a.angle_rad - b.angle_rad) * 3 + abs(
-                    bottom_a - bottom_b) / max(a.length, 1.0)
+                score = (
+                    (ratio - 1.0)
+                    + abs(a.angle_rad - b.angle_rad) * 3
+                    + abs(bottom_a - bottom_b) / max(a.length, 1.0)
+                )
                 if best is None or score < best[0]:
                     best = (score, (a, b))
         return None if best is None else best[1]
@@ -163,8 +166,9 @@ class HandTipDetector:
         steep = float(np.abs(np.diff(prof)).max()) / (bright - dark)
         return i + (t - v0) / (v1 - v0), steep
 
-    def _side_line(self, img: np.ndarray, f: Finger, left_side: bool, rows: np.ndarray,
-                   steep: list[float]) -> Line | None:
+    def _side_line(
+        self, img: np.ndarray, f: Finger, left_side: bool, rows: np.ndarray, steep: list[float]
+    ) -> Line | None:
         """Sub-pixel line x = a*y + b of one side of finger ``f`` over ``rows``."""
         hw = self.p.profile_half_px
         xs: list[float] = []
@@ -186,8 +190,9 @@ class HandTipDetector:
                 steep.append(c[1])
         return _fit_x_of_y(np.array(xs), np.array(ys))
 
-    def _end_points(self, img: np.ndarray, f: Finger, side_l: Line, side_r: Line
-                    ) -> tuple[list[float], list[float]]:
+    def _end_points(
+        self, img: np.ndarray, f: Finger, side_l: Line, side_r: Line
+    ) -> tuple[list[float], list[float]]:
         """Sub-pixel y of the finger's lower end, sampled across its inner width."""
         hw = self.p.profile_half_px + 2
         bottom = f.y0 + f.h - 1
@@ -209,8 +214,9 @@ class HandTipDetector:
 
     # ------------------------------------------------------------------ 4. NCC
 
-    def _template(self, width: float, gap: float, length: float, angle: float
-                  ) -> tuple[np.ndarray, tuple[float, float]]:
+    def _template(
+        self, width: float, gap: float, length: float, angle: float
+    ) -> tuple[np.ndarray, tuple[float, float]]:
         """A float32 template of the finger tips and the tip's position in it."""
         ss = 4  # drawn at 4x and area-averaged: sub-pixel edges like a real sensor
         span = gap + 2 * width
@@ -225,20 +231,36 @@ class HandTipDetector:
             off = sign * (gap / 2 + width / 2) * ss
             # finger rectangle from the tip line up to "up", centred at off across
             corners = []
-            for du, dv in ((-width / 2 * ss, 0), (width / 2 * ss, 0),
-                           (width / 2 * ss, -up * ss * 1.5), (-width / 2 * ss, -up * ss * 1.5)):
+            for du, dv in (
+                (-width / 2 * ss, 0),
+                (width / 2 * ss, 0),
+                (width / 2 * ss, -up * ss * 1.5),
+                (-width / 2 * ss, -up * ss * 1.5),
+            ):
                 u = off + du
                 # rotate (u across, v along) by the finger angle
                 x = tip[0] + u * c + dv * s
                 y = tip[1] - u * s + dv * c
                 corners.append((x, y))
-            cv2.fillConvexPoly(big, np.round(np.array(corners) * 16).astype(np.int32), 0,
-                               lineType=cv2.LINE_AA, shift=4)
+            cv2.fillConvexPoly(
+                big,
+                np.round(np.array(corners) * 16).astype(np.int32),
+                0,
+                lineType=cv2.LINE_AA,
+                shift=4,
+            )
         small = cv2.resize(big, (wid, hgt), interpolation=cv2.INTER_AREA).astype(np.float32)
         return small, (float(half_w), float(up))
 
-    def _ncc(self, img: np.ndarray, tip: tuple[float, float], width: float, gap: float,
-             length: float, angle: float) -> tuple[float, tuple[float, float]] | None:
+    def _ncc(
+        self,
+        img: np.ndarray,
+        tip: tuple[float, float],
+        width: float,
+        gap: float,
+        length: float,
+        angle: float,
+    ) -> tuple[float, tuple[float, float]] | None:
         tpl, (tx, ty) = self._template(width, gap, length, angle)
         r = self.p.ncc_search_px
         x0 = round(tip[0] - tx) - r
@@ -250,20 +272,20 @@ class HandTipDetector:
         win = img[y0:y1, x0:x1].astype(np.float32)
         res = cv2.matchTemplate(win, tpl, cv2.TM_CCOEFF_NORMED)
         _, score, _, (mx, my) = cv2.minMaxLoc(res)
-        dx = _parabola(res[my, mx - 1:mx + 2]) if 0 < mx < res.shape[1] - 1 else 0.0
-        dy = _parabola(res[my - 1:my + 2, mx]) if 0 < my < res.shape[0] - 1 else 0.0
+        dx = _parabola(res[my, mx - 1 : mx + 2]) if 0 < mx < res.shape[1] - 1 else 0.0
+        dy = _parabola(res[my - 1 : my + 2, mx]) if 0 < my < res.shape[0] - 1 else 0.0
         return float(score), (x0 + mx + dx + tx, y0 + my + dy + ty)
 
     # ------------------------------------------------------------------ all
 
     def detect(self, img: np.ndarray) -> PointResult:
         if img.ndim != 2 or img.dtype != np.uint8:
-            return PointResult(False, reason=f"need a (H, W) uint8 image, got {img.shape}"
-                               f" {img.dtype}")
+            return PointResult(
+                False, reason=f"need a (H, W) uint8 image, got {img.shape} {img.dtype}"
+            )
         fingers, _ = self._fingers(img)
         if len(fingers) < 2:
-            return PointResult(False, reason=f"{len(fingers)} finger-like dark region(s),"
-                               " need two")
+            return PointResult(False, reason=f"{len(fingers)} finger-like dark region(s), need two")
         pair = self._pair(fingers)
         if pair is None:
             return PointResult(False, reason="no two dark regions form a pair of fingers")
@@ -272,8 +294,12 @@ class HandTipDetector:
         if a.x0 <= 1 or b.x0 + b.w >= w - 1 or max(a.y0 + a.h, b.y0 + b.h) >= h - 2:
             return PointResult(False, reason="fingers touch the image border")
         pad = 8
-        roi = (max(a.x0 - pad, 0), max(min(a.y0, b.y0) - pad, 0), min(b.x0 + b.w + pad, w),
-               min(max(a.y0 + a.h, b.y0 + b.h) + pad, h))
+        roi = (
+            max(a.x0 - pad, 0),
+            max(min(a.y0, b.y0) - pad, 0),
+            min(b.x0 + b.w + pad, w),
+            min(max(a.y0 + a.h, b.y0 + b.h) + pad, h),
+        )
         if self._hough_sides(img, roi) < 2:
             return PointResult(False, reason="Hough transform found no finger boundaries")
         sides: list[Line] = []
@@ -289,8 +315,11 @@ class HandTipDetector:
                 if line is None or line.n < 5:
                     return PointResult(False, reason="a finger boundary could not be fitted")
                 sides.append(line)
-        axis = Line(float(np.mean([s.a for s in sides])), float(np.mean([s.b for s in sides])),
-                    sum(s.n for s in sides))
+        axis = Line(
+            float(np.mean([s.a for s in sides])),
+            float(np.mean([s.b for s in sides])),
+            sum(s.n for s in sides),
+        )
         ex, ey = [], []
         for f, (sl, sr) in zip((a, b), (sides[0:2], sides[2:4]), strict=True):
             xs, ys = self._end_points(img, f, sl, sr)
@@ -307,14 +336,21 @@ class HandTipDetector:
             return PointResult(False, reason="hand axis parallel to the end line")
         x = (axis.a * end.b + axis.b) / det
         y = end.a * x + end.b
-        width = float(np.mean([sides[1].a * y + sides[1].b - (sides[0].a * y + sides[0].b),
-                               sides[3].a * y + sides[3].b - (sides[2].a * y + sides[2].b)]))
+        width = float(
+            np.mean(
+                [
+                    sides[1].a * y + sides[1].b - (sides[0].a * y + sides[0].b),
+                    sides[3].a * y + sides[3].b - (sides[2].a * y + sides[2].b),
+                ]
+            )
+        )
         gap = float((sides[2].a * y + sides[2].b) - (sides[1].a * y + sides[1].b))
         angle = float(np.arctan(axis.a))
         ncc = self._ncc(img, (x, y), width, gap, 0.5 * (a.length + b.length), angle)
         if ncc is None:
-            return PointResult(False, reason="finger tips too close to the image border for"
-                               " template verification")
+            return PointResult(
+                False, reason="finger tips too close to the image border for template verification"
+            )
         score, (nx, ny) = ncc
         sharp = float(np.median(steep))
         conf = float(np.clip(score, 0.0, 1.0))
@@ -322,8 +358,9 @@ class HandTipDetector:
             return PointResult(False, x, y, conf, f"template match {score:.2f} too weak")
         off = float(np.hypot(nx - x, ny - y))
         if off <= self.p.ncc_adjust_px:
-            return PointResult(True, x, y, conf, f"lines, verified by NCC ({score:.2f},"
-                               f" {off:.2f} px)", sharp)
+            return PointResult(
+                True, x, y, conf, f"lines, verified by NCC ({score:.2f}, {off:.2f} px)", sharp
+            )
         if score >= self.p.ncc_min_adjust_score:
             return PointResult(True, nx, ny, conf, f"adjusted by NCC by {off:.2f} px", sharp)
         return PointResult(False, x, y, conf, f"lines and template disagree by {off:.1f} px")

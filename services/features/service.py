@@ -64,20 +64,32 @@ class FeaturesService(Service):
             for kind in kinds:
                 if kind == "sharpness":
                     continue
-                r: PointResult = self.tip.detect(img) if kind == "hand_tip" else \
-                    detect_light_spot(img)
+                r: PointResult = (
+                    self.tip.detect(img) if kind == "hand_tip" else detect_light_spot(img)
+                )
                 if kind == "hand_tip":
                     tip = r
-                points.append(PointFeature(kind=kind, camera=cam, found=r.found, x_px=r.x_px,
-                                           y_px=r.y_px, confidence=r.confidence,
-                                           reason=r.reason[:4000]))
+                points.append(
+                    PointFeature(
+                        kind=kind,
+                        camera=cam,
+                        found=r.found,
+                        x_px=r.x_px,
+                        y_px=r.y_px,
+                        confidence=r.confidence,
+                        reason=r.reason[:4000],
+                    )
+                )
                 self.bus.count(f"{kind}_{'found' if r.found else 'missed'}")
             if "sharpness" in kinds and tip is not None and tip.found:
                 scalars[f"sharpness_{cam}"] = tip.sharpness
-        return Features(header=self.bus.header(stamp_ns=frame.header.stamp_ns, trace=trace,
-                                               stage="features"),
-                        frame_seq=frame.frame_seq, capture_ns=frame.header.stamp_ns,
-                        points=points, scalars=scalars)
+        return Features(
+            header=self.bus.header(stamp_ns=frame.header.stamp_ns, trace=trace, stage="features"),
+            frame_seq=frame.frame_seq,
+            capture_ns=frame.header.stamp_ns,
+            points=points,
+            scalars=scalars,
+        )
 
     def on_frame(self, frame: StereoFrame) -> None:
         self.pub.put(self.measure(frame, STREAM_KINDS))
@@ -85,8 +97,9 @@ class FeaturesService(Service):
     def on_measure(self, req: MeasureRequest) -> Features:
         bad = [k for k in req.kinds if k not in KINDS]
         if "sharpness" in req.kinds and "hand_tip" not in req.kinds:
-            raise Refusal("sharpness is measured at the hand tip: ask for hand_tip too",
-                          "bad_request")
+            raise Refusal(
+                "sharpness is measured at the hand tip: ask for hand_tip too", "bad_request"
+            )
         if bad:
             raise Refusal(
                 f"unknown feature kind(s) {bad}; valid kinds: {', '.join(KINDS)}", "bad_request"

@@ -39,4 +39,3 @@ def detect_light_spot(
     ys, xs = np.mgrid[y0:y1, x0:x1]
     cx, cy = float((wgt * xs).sum() / s), float((wgt * ys).sum() / s)
     return PointResult(True, cx, cy, 1.0, f"blob of {int(stats[best, cv2.CC_STAT_AREA])} px")
-

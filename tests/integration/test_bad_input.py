@@ -23,8 +23,12 @@ RANDOM = np.random.default_rng(3).integers(0, 256, 300, dtype=np.uint8).tobytes(
 
 def health(cell: CellHandle) -> dict[str, m.Health]:
     b = cell.bus
-    return {h.service: h for h in b.request_all(b.keys.health_all, m.Ping(header=b.header()),
-                                                m.Health, timeout_s=2.0)}
+    return {
+        h.service: h
+        for h in b.request_all(
+            b.keys.health_all, m.Ping(header=b.header()), m.Health, timeout_s=2.0
+        )
+    }
 
 
 def raw_get(cell: CellHandle, key: str, payload: bytes) -> m.ErrorReply:
@@ -45,8 +49,9 @@ def wrong_version(msg: m.Message) -> bytes:
 def queryables(cell: CellHandle) -> dict[str, m.Message]:
     k, h = cell.keys, cell.bus.header
     return {
-        k.arm_command: m.ArmCommand(header=h(), command_id=1,
-                                    action=m.MoveRelative(dp_base_m=(0.0, 0.0, 0.0))),
+        k.arm_command: m.ArmCommand(
+            header=h(), command_id=1, action=m.MoveRelative(dp_base_m=(0.0, 0.0, 0.0))
+        ),
         k.head_command: m.HeadCommand(header=h(), command_id=1),
         k.stereo_capture: m.CaptureRequest(header=h()),
         k.overhead_capture: m.CaptureRequest(header=h()),
@@ -58,8 +63,11 @@ def queryables(cell: CellHandle) -> dict[str, m.Message]:
 
 def test_queryables_answer_bad_requests_with_errors(cell: CellHandle) -> None:
     for key, good in queryables(cell).items():
-        for payload, expect in ((RANDOM, "payload"), (b"", "payload"),
-                                (wrong_version(good), "schema_version")):
+        for payload, expect in (
+            (RANDOM, "payload"),
+            (b"", "payload"),
+            (wrong_version(good), "schema_version"),
+        ):
             err = raw_get(cell, key, payload)
             assert err.code == "bad_request", (key, err)
             assert expect in err.message, (key, err.message)
@@ -67,8 +75,11 @@ def test_queryables_answer_bad_requests_with_errors(cell: CellHandle) -> None:
 
 def test_nan_target_and_unknown_command_are_refused_by_name(cell: CellHandle) -> None:
     k = cell.keys
-    good = m.ArmCommand(header=cell.bus.header(), command_id=5,
-                        action=m.MoveAbsolute(p_tip_base_m=(0.55, 0.0, 0.45)))
+    good = m.ArmCommand(
+        header=cell.bus.header(),
+        command_id=5,
+        action=m.MoveAbsolute(p_tip_base_m=(0.55, 0.0, 0.45)),
+    )
     d = msgpack.unpackb(encode(good))
     d["action"]["p_tip_base_m"][0] = math.nan
     err = raw_get(cell, k.arm_command, msgpack.packb(d))
@@ -81,25 +92,31 @@ def test_nan_target_and_unknown_command_are_refused_by_name(cell: CellHandle) ->
     err = raw_get(cell, k.head_command, msgpack.packb(hc))
     assert "pan_rad" in err.message
     # A well-formed but unknown job and an out-of-range head set-point are refused too.
-    with pytest.raises(RemoteError, match="valid names: grid, tour"):
+    with pytest.raises(RemoteError, match="valid names: calibrate, grid, servo_spot, tour"):
         cell.client.job("dance")
     from vservo.client import CommandRejected
+
     with pytest.raises(CommandRejected, match="pan_rad"):
         cell.client.head(pan_rad=3.0)
 
 
 def test_subscribers_refuse_and_count_garbage(cell: CellHandle) -> None:
     k = cell.keys
-    subscribed = {k.arm_stop: "arm_driver", k.head_state: "image_server",
-                  k.stereo_frames: "features", k.sim_joints: "arm_driver"}
+    subscribed = {
+        k.arm_stop: "arm_driver",
+        k.head_state: "image_server",
+        k.stereo_frames: "features",
+        k.sim_joints: "arm_driver",
+    }
     before = health(cell)
     for key in (*subscribed, k.sim_actuate, k.sim_control, k.sim_scene):
         for payload in (RANDOM, b"\x93\x01\x02", b""):
             cell.bus.session.put(key, payload)
             # Streams keep only their newest sample: give each bad one time to be seen.
             time.sleep(0.1)
-    nan_stop = msgpack.unpackb(encode(m.ArmCommand(header=cell.bus.header(), command_id=1,
-                                                   action=m.Stop())))
+    nan_stop = msgpack.unpackb(
+        encode(m.ArmCommand(header=cell.bus.header(), command_id=1, action=m.Stop()))
+    )
     nan_stop["header"]["stamp_ns"] = -5
     cell.bus.session.put(k.arm_stop, msgpack.packb(nan_stop))
     time.sleep(1.5)

@@ -16,8 +16,11 @@ pytestmark = pytest.mark.integration
 
 def test_arm_reaches_commanded_positions(cell: CellHandle) -> None:
     rng = np.random.default_rng(7)
-    targets = [*WORKING_SPACE.corners()[[0, 7]], WORKING_SPACE.centre_base_m,
-               *rng.uniform(WORKING_SPACE.lo, WORKING_SPACE.hi, (3, 3))]
+    targets = [
+        *WORKING_SPACE.corners()[[0, 7]],
+        WORKING_SPACE.centre_base_m,
+        *rng.uniform(WORKING_SPACE.lo, WORKING_SPACE.hi, (3, 3)),
+    ]
     for p in targets:
         reply = cell.client.move_to(p)
         assert reply.status == "done" and reply.done_ns > 0
@@ -28,7 +31,7 @@ def test_arm_reaches_commanded_positions(cell: CellHandle) -> None:
 
 def test_target_outside_working_space_is_refused(cell: CellHandle) -> None:
     before = np.array(cell.client.arm_state().p_tip_base_m)
-    outside = np.array(WORKING_SPACE.centre_base_m) + [0.0, 0.5, 0.0]
+    outside = [*np.array(WORKING_SPACE.centre_base_m), 0.0, 0.5, 0.0]
     with pytest.raises(CommandRejected, match="outside the working space"):
         cell.client.move_to(outside)
     after = np.array(cell.client.arm_state().p_tip_base_m)
@@ -45,8 +48,10 @@ def test_hand_tip_detection_over_the_grid(cell: CellHandle, tmp_path) -> None:
     assert len(samples) == 45
     ev = evaluate_samples(samples, cell.truth)
     assert ev["detections"] == 90, [
-        (s["index"], s["left"]["reason"], s["right"]["reason"]) for s in samples
-        if not (s["left"]["found"] and s["right"]["found"])]
+        (s["index"], s["left"]["reason"], s["right"]["reason"])
+        for s in samples
+        if not (s["left"]["found"] and s["right"]["found"])
+    ]
     worst = max(ev["per_sample"], key=lambda r: max(r["left_error_px"], r["right_error_px"]))
     assert ev["detection_error_px"]["max"] <= 1.0, worst
     # Frames used at a stop were captured after that motion was done ...

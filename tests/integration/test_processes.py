@@ -18,8 +18,21 @@ pytestmark = pytest.mark.integration
 
 def test_status_lists_every_service(cell: CellHandle) -> None:
     out = subprocess.run(
-        [sys.executable, "-m", "vservo", "status", "--connect", cell.launcher.endpoint,
-         "--cell", cell.launcher.cell, "--json"], capture_output=True, text=True, timeout=60)
+        [
+            sys.executable,
+            "-m",
+            "vservo",
+            "status",
+            "--connect",
+            cell.launcher.endpoint,
+            "--cell",
+            cell.launcher.cell,
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert out.returncode == 0, out.stderr
     rows = {r["service"]: r for r in json.loads(out.stdout)}
     for s in SERVICES:

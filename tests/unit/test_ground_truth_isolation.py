@@ -12,8 +12,15 @@ import os
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 FORBIDDEN_ATTRS = {"truth", "truth_all"}
 FORBIDDEN_MODULES = {"sim_robot.truth", "vservo.evaluate"}
-CHECKED = ["services", "vservo/client.py", "vservo/drivers.py", "vservo/runtime.py",
-           "sim_robot/drivers.py", "vservo/servo.py", "vservo/geometry.py"]
+CHECKED = [
+    "services",
+    "vservo/client.py",
+    "vservo/drivers.py",
+    "vservo/runtime.py",
+    "sim_robot/drivers.py",
+    "vservo/servo.py",
+    "vservo/geometry.py",
+]
 
 
 def _files() -> list[str]:

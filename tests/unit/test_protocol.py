@@ -3,6 +3,7 @@ of malformed payload is refused with a ProtocolError that names the field."""
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import subprocess
@@ -22,18 +23,32 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 
 
 def hdr() -> m.Header:
-    return m.Header(sender="test", seq=3, stamp_ns=1_700_000_000_000_000_000,
-                    trace=[m.Stamp(stage="capture", stamp_ns=1)])
+    return m.Header(
+        sender="test",
+        seq=3,
+        stamp_ns=1_700_000_000_000_000_000,
+        trace=[m.Stamp(stage="capture", stamp_ns=1)],
+    )
 
 
 def head() -> m.HeadState:
-    return m.HeadState(pan_rad=0.0, tilt_rad=-0.26, vergence_rad=0.1,
-                       focal_length_m=(0.017, 0.017), focus_distance_m=(1.4, 1.4))
+    return m.HeadState(
+        pan_rad=0.0,
+        tilt_rad=-0.26,
+        vergence_rad=0.1,
+        focal_length_m=(0.017, 0.017),
+        focus_distance_m=(1.4, 1.4),
+    )
 
 
 def arm() -> m.ArmState:
-    return m.ArmState(joints_rad=(0.0,) * 6, p_tip_base_m=(0.55, 0.0, 0.45),
-                      quat_tip_base=(0.0, 1.0, 0.0, 0.0), gripper_width_m=0.04, moving=False)
+    return m.ArmState(
+        joints_rad=(0.0,) * 6,
+        p_tip_base_m=(0.55, 0.0, 0.45),
+        quat_tip_base=(0.0, 1.0, 0.0, 0.0),
+        gripper_width_m=0.04,
+        moving=False,
+    )
 
 
 def img(h: int = 4, w: int = 6, c: int = 1) -> m.Image:
@@ -49,35 +64,81 @@ def examples() -> dict[type, m.Message]:
         m.ColourFrame(header=hdr(), frame_seq=1, image=img(c=3)),
         m.CaptureRequest(header=hdr(), not_before_ns=5),
         m.ArmStateMsg(header=hdr(), state=arm()),
-        m.ArmCommand(header=hdr(), command_id=2,
-                     action=m.MoveAbsolute(p_tip_base_m=(0.5, 0.1, 0.4))),
+        m.ArmCommand(
+            header=hdr(), command_id=2, action=m.MoveAbsolute(p_tip_base_m=(0.5, 0.1, 0.4))
+        ),
         m.CommandReply(header=hdr(), command_id=2, status="done", arm=arm(), done_ns=9),
-        m.Features(header=hdr(), frame_seq=1, capture_ns=1, points=[
-            m.PointFeature(kind="hand_tip", camera=0, found=True, x_px=1.5, y_px=2.5,
-                           confidence=0.9)], scalars={"finger_px": 12.0}),
+        m.Features(
+            header=hdr(),
+            frame_seq=1,
+            capture_ns=1,
+            points=[
+                m.PointFeature(
+                    kind="hand_tip", camera=0, found=True, x_px=1.5, y_px=2.5, confidence=0.9
+                )
+            ],
+            scalars={"finger_px": 12.0},
+        ),
         m.MeasureRequest(header=hdr()),
         m.ServoStatus(header=hdr(), task="tour", cycle=1, q=[1.0], q_star=[2.0]),
-        m.Calibrated(header=hdr(), cameras=[m.CalibratedCamera(
-            name="left", M=[1.0] * 12, rms_px=0.2, axis_p1_base_m=(0.6, 0.0, 0.5))],
-            samples_base_m=[(0.5, 0.0, 0.4)], residuals_px=[(0.1, 0.2)]),
+        m.Calibrated(
+            header=hdr(),
+            cameras=[
+                m.CalibratedCamera(
+                    name="left", M=[1.0] * 12, rms_px=0.2, axis_p1_base_m=(0.6, 0.0, 0.5)
+                )
+            ],
+            samples_base_m=[(0.5, 0.0, 0.4)],
+            residuals_px=[(0.1, 0.2)],
+        ),
         m.JobRequest(header=hdr(), job="tour", params={"nx": 3}),
         m.JobReply(header=hdr(), job="tour", ok=True, summary={"samples": 9}),
-        m.Health(header=hdr(), service="features", pid=1, version="0.1.0", status="ok",
-                 uptime_s=1.0, counters={"rx_bad": 0}),
+        m.Health(
+            header=hdr(),
+            service="features",
+            pid=1,
+            version="0.1.0",
+            status="ok",
+            uptime_s=1.0,
+            counters={"rx_bad": 0},
+        ),
         m.Ping(header=hdr()),
         m.ErrorReply(header=hdr(), code="bad_request", message="x"),
-        m.SimJoints(header=hdr(), sim_time_s=1.0, arm_q_rad=(0.0,) * 6,
-                    arm_qd_rad_s=(0.0,) * 6, gripper_width_m=0.04, head_q_rad=(0.0, 0.0, 0.0),
-                    head_qd_rad_s=(0.0, 0.0, 0.0), focal_length_m=(0.017, 0.017),
-                    focus_distance_m=(1.4, 1.4)),
-        m.SimScene(header=hdr(), sim_time_s=1.0, qpos=[0.0, 1.0],
-                   focal_length_m=(0.017, 0.017), focus_distance_m=(1.4, 1.4)),
+        m.SimJoints(
+            header=hdr(),
+            sim_time_s=1.0,
+            arm_q_rad=(0.0,) * 6,
+            arm_qd_rad_s=(0.0,) * 6,
+            gripper_width_m=0.04,
+            head_q_rad=(0.0, 0.0, 0.0),
+            head_qd_rad_s=(0.0, 0.0, 0.0),
+            focal_length_m=(0.017, 0.017),
+            focus_distance_m=(1.4, 1.4),
+        ),
+        m.SimScene(
+            header=hdr(),
+            sim_time_s=1.0,
+            qpos=[0.0, 1.0],
+            focal_length_m=(0.017, 0.017),
+            focus_distance_m=(1.4, 1.4),
+        ),
         m.SimActuate(header=hdr(), arm=m.ArmGoal(q_rad=(0.0,) * 6, duration_s=1.0, goal_id=1)),
         m.SimControl(header=hdr(), light_spot_base_m=(0.55, 0.0, 0.45)),
-        m.TruthState(header=hdr(), sim_time_s=1.0, p_tip_base_m=(0.5, 0.0, 0.4),
-                     arm_q_rad=(0.0,) * 6, cameras=[m.TruthCamera(
-                         name="left", P=[0.0] * 12, K=[0.0] * 9, centre_base_m=(1.0, 0.0, 0.0),
-                         axis_base=(-1.0, 0.0, 0.0))]),
+        m.TruthState(
+            header=hdr(),
+            sim_time_s=1.0,
+            p_tip_base_m=(0.5, 0.0, 0.4),
+            arm_q_rad=(0.0,) * 6,
+            cameras=[
+                m.TruthCamera(
+                    name="left",
+                    P=[0.0] * 12,
+                    K=[0.0] * 9,
+                    centre_base_m=(1.0, 0.0, 0.0),
+                    axis_base=(-1.0, 0.0, 0.0),
+                )
+            ],
+        ),
     ]
     return {type(e): e for e in ex}
 
@@ -107,16 +168,19 @@ def _mutated(msg: m.Message, path: list[str | int], value: object) -> bytes:
     return msgpack.packb(d)
 
 
-@pytest.mark.parametrize(("path", "value", "field"), [
-    (["header", "schema_version"], 99, "$.header.schema_version"),
-    (["header", "seq"], "seven", "$.header.seq"),
-    (["action", "p_tip_base_m", 1], math.nan, "$.action.p_tip_base_m[1]"),
-    (["action", "p_tip_base_m", 2], math.inf, "$.action.p_tip_base_m[2]"),
-    (["action", "p_tip_base_m"], [0.1, 0.2], "$.action.p_tip_base_m"),
-    (["action", "type"], "teleport", "$.action.type"),
-    (["command_id"], -1, "$.command_id"),
-    (["speed_scale"], 3.0, "$.speed_scale"),
-])
+@pytest.mark.parametrize(
+    ("path", "value", "field"),
+    [
+        (["header", "schema_version"], 99, "$.header.schema_version"),
+        (["header", "seq"], "seven", "$.header.seq"),
+        (["action", "p_tip_base_m", 1], math.nan, "$.action.p_tip_base_m[1]"),
+        (["action", "p_tip_base_m", 2], math.inf, "$.action.p_tip_base_m[2]"),
+        (["action", "p_tip_base_m"], [0.1, 0.2], "$.action.p_tip_base_m"),
+        (["action", "type"], "teleport", "$.action.type"),
+        (["command_id"], -1, "$.command_id"),
+        (["speed_scale"], 3.0, "$.speed_scale"),
+    ],
+)
 def test_malformed_command_names_the_field(path: list, value: object, field: str) -> None:
     msg = examples()[m.ArmCommand]
     with pytest.raises(ProtocolError) as ei:
@@ -146,10 +210,8 @@ def test_image_array_round_trip() -> None:
 @given(st.binary(max_size=512))
 def test_random_bytes_never_crash(data: bytes) -> None:
     for cls in (m.ArmCommand, m.StereoFrame, m.HeadCommand, m.MeasureRequest):
-        try:
+        with contextlib.suppress(ProtocolError):
             decode(data, cls)
-        except ProtocolError:
-            pass
 
 
 def test_keys_live_under_the_cell_and_bad_cells_are_refused() -> None:
@@ -165,7 +227,12 @@ def test_keys_live_under_the_cell_and_bad_cells_are_refused() -> None:
 
 
 def test_schema_document_is_current() -> None:
-    out = subprocess.run([sys.executable, "-m", "protocol.schema"], capture_output=True,
-                         text=True, check=True, cwd=ROOT).stdout
+    out = subprocess.run(
+        [sys.executable, "-m", "protocol.schema"],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=ROOT,
+    ).stdout
     with open(os.path.join(ROOT, "docs", "protocol.md")) as fh:
         assert fh.read() == out, "docs/protocol.md is stale: run `make schema`"

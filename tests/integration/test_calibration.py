@@ -1,0 +1,122 @@
+"""The calibration phase on the running cell, checked against ground truth, and its failures."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+
+import numpy as np
+import pytest
+
+from protocol.messages import Calibrated
+from tests.conftest import CellHandle
+from vservo import calibration as calib
+from vservo.cell import WORKING_SPACE
+from vservo.experiments import Lab, evaluate_calibration, servo_to_spot
+from vservo.feed import Latest
+
+pytestmark = pytest.mark.integration
+
+
+@pytest.fixture(scope="module")
+def calibrated(cell: CellHandle, tmp_path_factory) -> tuple[str, dict]:
+    """Calibrate once with the 8 corners (the cheapest set) and reuse it."""
+    d = tmp_path_factory.mktemp("cal")
+    path = str(d / "cal8.json")
+    seen: Latest[Calibrated] = Latest("calibrated")
+    cell.bus.subscribe(cell.keys.calibration, Calibrated, seen.put)
+    reply = cell.client.job(
+        "calibrate", {"samples": 8, "output": path, "sharp_steps": 9}, run_dir=str(d)
+    )
+    assert reply.ok, reply.message
+    announced = seen.wait_for(lambda m: True, 5.0)
+    assert announced.path == os.path.abspath(path) and len(announced.samples_base_m) == 8
+    return path, dict(reply.summary)
+
+
+def test_calibration_matches_the_true_cameras(cell: CellHandle, calibrated) -> None:
+    path, _summary = calibrated
+    cal = calib.load(path)
+    assert cal.samples == 8 and cal.samples_used == 8
+    ev = evaluate_calibration(cal, cell.truth.latest())
+    for cam in ("left", "right"):
+        row = ev[cam]
+        assert row["reprojection_rms_px"] < 0.3, row
+        # The DLT from 8 corners predicts the true projection over the whole working space.
+        assert row["M_vs_true_projection_max_px"] < 1.0, row
+        assert abs(row["fx_px"][0] - row["fx_px"][1]) / row["fx_px"][1] < 0.02, row
+        assert row["centre_error_mm"] < 20.0, row
+        assert row["axis_angle_deg"] < 0.5, row
+        assert row["axis_offset_at_centre_mm"] < 1.0, row
+        sv = cal.cameras[0 if cam == "left" else 1].sharp_view
+        assert sv is not None and sv.near_offset_m < 0 < sv.far_offset_m
+
+
+def test_light_spot_servo_with_8_samples(cell: CellHandle, calibrated) -> None:
+    path, _ = calibrated
+    lab = Lab(cell.launcher.endpoint, cell.launcher.cell, os.path.dirname(path))
+    try:
+        res = servo_to_spot(lab, path, s=0.5)
+    finally:
+        lab.close()
+    assert res["ok"], res["message"]
+    assert max(res["abs_error_mm"]) <= 1.0, res["error_mm"]
+    errs = [c["error_norm"] for c in res["cycles"]]
+    assert errs[-1] < 0.1 * errs[0]
+
+
+def _digest(path: str) -> str:
+    with open(path, "rb") as fh:
+        return hashlib.sha256(fh.read()).hexdigest()
+
+
+@pytest.mark.parametrize(
+    ("params", "match"),
+    [
+        ({"nx": 1, "ny": 2, "nz": 2}, "only 4 of 4 places|need at least 6"),
+        ({"nx": 1, "ny": 3, "nz": 3}, "coplanar|degenerate"),
+        ({"samples": 7}, "samples must be one of"),
+        ({"samples": 8, "x1": 0.55, "x2": 0.56}, "50 mm apart"),
+        ({"samples": 8, "axis_max_cycles": 1, "axis_eta": 0.01}, "did not converge|failed"),
+    ],
+)
+def test_failed_calibration_keeps_the_previous_file_and_stops(
+    cell: CellHandle, calibrated, params: dict, match: str
+) -> None:
+    path, _ = calibrated
+    before = _digest(path)
+    reply = cell.client.job("calibrate", {**params, "output": path, "sharp_view": False})
+    assert not reply.ok
+    import re
+
+    assert re.search(match, reply.message), reply.message
+    assert _digest(path) == before
+    st = cell.client.arm_state()
+    assert not st.moving
+
+
+def test_servo_without_or_with_bad_calibration_is_refused(
+    cell: CellHandle, calibrated, tmp_path
+) -> None:
+    reply = cell.client.job("servo_spot", {"calibration": str(tmp_path / "missing.json")})
+    assert not reply.ok and "no calibration file" in reply.message
+    assert "vservo run calibrate" in reply.message
+    bad = tmp_path / "corrupt.json"
+    bad.write_text("{")
+    reply = cell.client.job("servo_spot", {"calibration": str(bad)})
+    assert not reply.ok and "corrupt" in reply.message
+    # Two identical cameras: the stacked Jacobian has rank 2 and cannot be inverted.
+    path, _ = calibrated
+    d = json.load(open(path))
+    d["cameras"][1]["M"] = d["cameras"][0]["M"]
+    twin = tmp_path / "twin.json"
+    twin.write_text(json.dumps(d))
+    lab = Lab(cell.launcher.endpoint, cell.launcher.cell, str(tmp_path))
+    try:
+        lab.light_spot(np.array(WORKING_SPACE.centre_base_m))
+        reply = cell.client.job("servo_spot", {"calibration": str(twin), "max_cycles": 3})
+    finally:
+        lab.light_spot(None)
+        lab.close()
+    assert not reply.ok and "singular" in reply.message.lower(), reply.message
