@@ -248,6 +248,15 @@ experiment_app = typer.Typer(no_args_is_help=True, help="Experiments against gro
 app.add_typer(experiment_app, name="experiment")
 
 
+def _bench_app() -> typer.Typer:
+    from vservo.bench import register
+
+    return register()
+
+
+app.add_typer(_bench_app(), name="bench")
+
+
 @experiment_app.command("calibration")
 def experiment_calibration(
     samples: Annotated[str, typer.Option(help="comma-separated sample counts")] = "8,45,225",
