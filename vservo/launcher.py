@@ -81,8 +81,12 @@ class CellLauncher:
         host: str = "127.0.0.1",
         extra_env: dict[str, str] | None = None,
         service_args: dict[str, list[str]] | None = None,
+        router: bool = True,
     ) -> None:
         self.run_dir = run_dir
+        # router=False: join the router another launcher runs at host:port (several cells
+        # on one router, each in its own key space).
+        self.router = router
         self.port = port or free_port()
         self.host = host
         self.cell = cell
@@ -113,6 +117,8 @@ class CellLauncher:
                 [py, "-m", "sim_robot.world", *common, "--time-scale", str(self.time_scale)],
             ),
         ]
+        if not self.router:
+            specs.pop(0)
         for svc in SERVICES:
             argv = [py, "-m", f"services.{svc}", *common, *self.service_args.get(svc, [])]
             if svc == "image_server":
@@ -159,13 +165,15 @@ class CellLauncher:
     def start(self, timeout_s: float = 60.0) -> None:
         """Start everything and wait until the world and all five services are alive."""
         specs = self.specs_list()
-        self._spawn(specs[0])
+        if self.router:
+            self._spawn(specs[0])
         wait_port(self.host, self.port, 10.0)
-        for spec in specs[1:]:
-            self._spawn(spec)
+        for spec in specs:
+            if spec.name != "router":
+                self._spawn(spec)
         self._monitor = threading.Thread(target=self._watch, name="launcher-watch", daemon=True)
         self._monitor.start()
-        self.wait_alive([s.name for s in specs[1:] if s.name != "recorder"], timeout_s)
+        self.wait_alive([s.name for s in specs if s.name not in ("router", "recorder")], timeout_s)
 
     def wait_alive(self, names: list[str], timeout_s: float) -> None:
         keys = CellKeys(self.cell)
