@@ -381,6 +381,26 @@ class Bus:
     def declare_token(self, key: str) -> None:
         self._keep.append(self.session.liveliness().declare_token(key))
 
+    def watch_liveliness(self, key: str, on_change: Callable[[str, bool], None]) -> None:
+        """Call ``on_change(token_key, alive)`` when a matching liveliness token appears or
+        disappears (a process that dies loses its token at once: its session closes)."""
+        sub = self.session.liveliness().declare_subscriber(key, zenoh.handlers.FifoChannel(256))
+        self._keep.append(sub)
+
+        def loop() -> None:
+            while True:
+                try:
+                    sample = sub.recv()
+                except zenoh.ZError:
+                    return
+                try:
+                    on_change(str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT)
+                except Exception:
+                    self.count(f"handler_error:{key}")
+                    log.exception("liveliness handler for %s failed", key)
+
+        self._spawn(loop, f"liveliness:{key}")
+
     def alive(self, key: str, timeout_s: float = 1.0) -> list[str]:
         """Keys of the liveliness tokens matching ``key`` that are alive now."""
         out = []

@@ -63,6 +63,10 @@ class CellKeys:
         return self._k("arm/command")
 
     @property
+    def arm_keepalive(self) -> str:
+        return self._k("arm/keepalive")
+
+    @property
     def arm_stop(self) -> str:
         return self._k("arm/stop")
 
@@ -108,6 +112,14 @@ class CellKeys:
     def alive(self, service: str) -> str:
         return self._k(f"alive/{service}")
 
+    def client_alive(self, name: str) -> str:
+        """Liveliness token of a commanding client (not a service: not under alive/*)."""
+        return self._k(f"alive/client/{name}")
+
+    @property
+    def alive_any(self) -> str:
+        return self._k("alive/**")
+
     @property
     def alive_all(self) -> str:
         return self._k("alive/*")
@@ -124,6 +136,10 @@ class CellKeys:
     @property
     def sim_actuate(self) -> str:
         return self._k("sim/actuate")
+
+    @property
+    def sim_keepalive(self) -> str:
+        return self._k("sim/keepalive")
 
     @property
     def sim_control(self) -> str:

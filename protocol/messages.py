@@ -246,6 +246,19 @@ class ArmCommand(Message, kw_only=True):
     wait: bool = True
     """True: reply when the motion is done (settled); False: reply once accepted."""
     speed_scale: Annotated[float, Meta(gt=0, le=1)] = 1.0
+    lease_ms: Annotated[int, Meta(ge=0, le=10_000)] = 0
+    """If > 0, the sender keeps the motion alive with a :class:`Keepalive` at least this
+    often; when they stop (network cut, a hung sender) the arm driver halts the arm."""
+    owner: Text = ""
+    """Key of the sender's liveliness token: when it disappears (the sender's process
+    died) the arm driver halts the motion at once, without waiting for the lease."""
+
+
+class Keepalive(Message, kw_only=True):
+    """"I still want motion ``command_id``": sent while a leased command runs."""
+
+    header: Header
+    command_id: NonNeg
 
 
 CommandStatus = Literal["accepted", "done", "rejected"]
@@ -435,6 +448,9 @@ class ArmGoal(Message, kw_only=True):
     q_rad: Joints6
     duration_s: Annotated[float, Meta(ge=0, le=60)]
     goal_id: NonNeg
+    lease_ms: Annotated[int, Meta(ge=0, le=10_000)] = 0
+    """If > 0 the world (the robot controller) halts the arm when the driver's
+    :class:`Keepalive` for this goal stops for longer than this."""
 
 
 class GripperGoal(Message, kw_only=True):
@@ -501,6 +517,7 @@ ALL_MESSAGES: tuple[type[Message], ...] = (
     CaptureRequest,
     ArmStateMsg,
     ArmCommand,
+    Keepalive,
     CommandReply,
     Features,
     MeasureRequest,

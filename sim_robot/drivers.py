@@ -27,6 +27,7 @@ from protocol.messages import (
     GripperGoal,
     HeadGoal,
     HeadState,
+    Keepalive,
     SimActuate,
     SimJoints,
     SimScene,
@@ -76,10 +77,12 @@ class SimArmDriver(ArmDriver):
         self.kin = ArmKinematics(load_model(SceneConfig()))
         self.feed = _joints_feed(ctx)
         self.pub = ctx.bus.publisher(ctx.bus.keys.sim_actuate, "command")
+        self.keep_pub = ctx.bus.publisher(ctx.bus.keys.sim_keepalive, "command")
         self.header = ctx.bus.header
         self.ids = _goal_ids()
         self.goal_id = 0
         self.gripper_goal_id = 0
+        self._lease_ms = 0
         self._settled_since = 0
         self._lock = threading.Lock()
 
@@ -112,11 +115,8 @@ class SimArmDriver(ArmDriver):
     def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
         return self.kin.joint_limits()
 
-    def move_to(
-        self, p_tip_base_m: np.ndarray, quat_tip_base: np.ndarray, speed_m_s: float
-    ) -> None:
-        j = self._joints()
-        q0 = np.array(j.arm_q_rad)
+    def solve(self, p_tip_base_m: np.ndarray, quat_tip_base: np.ndarray) -> np.ndarray:
+        q0 = np.array(self._joints().arm_q_rad)
         R = np.zeros(9)
         self._mujoco.mju_quat2Mat(R, np.asarray(quat_tip_base, dtype=float))
         res = self.kin.ik(np.asarray(p_tip_base_m, dtype=float), R.reshape(3, 3), q0)
@@ -125,23 +125,33 @@ class SimArmDriver(ArmDriver):
                 f"no joint solution for hand tip {np.round(p_tip_base_m, 4).tolist()} m"
                 f" (IK residual {res.pos_err_m * 1e3:.2f} mm): target unreachable"
             )
+        return np.asarray(res.q)
+
+    def condition(self, q_rad: np.ndarray) -> float:
+        return float(np.linalg.cond(self.kin.jacobian(np.asarray(q_rad))))
+
+    def move_to(self, p_tip_base_m: np.ndarray, quat_tip_base: np.ndarray, speed_m_s: float,
+                accel_m_s2: float, lease_ms: int = 0) -> None:
+        q0 = np.array(self._joints().arm_q_rad)
+        q = self.solve(p_tip_base_m, quat_tip_base)
         p0, _ = self.kin.fk(q0)
         dist = float(np.linalg.norm(np.asarray(p_tip_base_m) - p0))
-        dq = float(np.abs(res.q - q0).max())
-        duration = max(dist / speed_m_s, dq / self.MAX_JOINT_SPEED_RAD_S, self.MIN_DURATION_S)
+        dq = float(np.abs(q - q0).max())
+        # The world moves on a minimum-jerk profile: peak speed 1.875 d/T, peak acceleration
+        # 5.77 d/T^2 (and the same factors in joint space); T keeps all within the limits.
+        duration = max(1.875 * dist / speed_m_s, np.sqrt(5.774 * dist / accel_m_s2),
+                       1.875 * dq / self.MAX_JOINT_SPEED_RAD_S, self.MIN_DURATION_S)
         with self._lock:
             self.goal_id = next(self.ids)
             self._settled_since = 0
-            self.pub.put(
-                SimActuate(
-                    header=self.header(),
-                    arm=ArmGoal(
-                        q_rad=tuple(res.q.tolist()),
-                        duration_s=duration,  # type: ignore[arg-type]
-                        goal_id=self.goal_id,
-                    ),
-                )
-            )
+            self._lease_ms = lease_ms
+            self.pub.put(SimActuate(header=self.header(), arm=ArmGoal(
+                q_rad=tuple(q.tolist()), duration_s=float(duration),  # type: ignore[arg-type]
+                goal_id=self.goal_id, lease_ms=lease_ms)))
+
+    def keepalive(self) -> None:
+        if self._lease_ms > 0:
+            self.keep_pub.put(Keepalive(header=self.header(), command_id=self.goal_id))
 
     def wait_settled(self, timeout_s: float, cancel: threading.Event) -> int:
         gid, ggid = self.goal_id, self.gripper_goal_id

@@ -31,6 +31,7 @@ import numpy as np
 from protocol.bus import Bus, BusConfig
 from protocol.keys import CellKeys
 from protocol.messages import (
+    Keepalive,
     SimActuate,
     SimControl,
     SimJoints,
@@ -108,6 +109,12 @@ class World:
         self.pub_truth = bus.publisher(self.keys.truth, "state")
         bus.subscribe(self.keys.sim_actuate, SimActuate, self.on_actuate)
         bus.subscribe(self.keys.sim_control, SimControl, self.on_control)
+        bus.subscribe(self.keys.sim_keepalive, Keepalive, self.on_keepalive, depth=256)
+        bus.watch_liveliness(self.keys.alive("arm_driver"), self.on_driver_liveliness)
+        self._arm_lease_s = 0.0
+        self._arm_keepalive = 0.0
+        self._driver_gone = False
+        self.halts = 0
         self._light: np.ndarray | None = None
         m = self.ph.model
         J = mujoco.mjtObj.mjOBJ_JOINT
@@ -124,6 +131,10 @@ class World:
         with self.lock:
             t = float(self.ph.data.time)
             if msg.arm is not None:
+                # A leased goal: the robot controller's own watchdog halts it when the
+                # driver's keepalives stop (driver killed, link cut).
+                self._arm_lease_s = msg.arm.lease_ms * 1e-3
+                self._arm_keepalive = time.monotonic()
                 self.arm = Trajectory(
                     self.arm.at(t), np.array(msg.arm.q_rad), t, msg.arm.duration_s, msg.arm.goal_id
                 )
@@ -148,6 +159,32 @@ class World:
                     h.goal_id,
                 )
         self.wake.set()
+
+    def on_keepalive(self, msg: Keepalive) -> None:
+        # No lock: the stepping loop holds it most of the time when the machine is loaded,
+        # and a keepalive stamped late would trip the watchdog falsely.
+        if msg.command_id == self.arm.goal_id:
+            self._arm_keepalive = time.monotonic()
+
+    def on_driver_liveliness(self, _key: str, alive: bool) -> None:
+        # The arm driver's process died: a robot controller halts at once when its
+        # connection to the commanding computer drops.
+        if not alive:
+            self._driver_gone = True
+
+    def _watchdog(self, t: float) -> None:
+        """Halt a leased arm motion whose keepalives stopped (call with the lock held)."""
+        gone, self._driver_gone = self._driver_gone, False
+        if self._arm_lease_s <= 0 or not self.arm.running(t):
+            return
+        silent = time.monotonic() - self._arm_keepalive
+        if silent > self._arm_lease_s or gone:
+            q = self.ph.arm_q()
+            self.arm = Trajectory(q, q, t, 0.0, self.arm.goal_id)
+            self._arm_lease_s = 0.0
+            self.halts += 1
+            log.error("watchdog: %s: arm halted", "arm driver gone" if gone else
+                      f"no keepalive from the arm driver for {silent * 1e3:.0f} ms")
 
     def on_control(self, msg: SimControl) -> None:
         with self.lock:
@@ -267,6 +304,7 @@ class World:
         while not stop.is_set():
             with self.lock:
                 t = float(self.ph.data.time)
+                self._watchdog(t)
                 self._apply(t)
                 self.ph.step(chunk)
                 moving = any(self._moving(float(self.ph.data.time)))

@@ -8,12 +8,14 @@ Every call is a request over the bus with a time-out; a refusal comes back as
 from __future__ import annotations
 
 import itertools
+import os
+import threading
 import time
 from collections.abc import Sequence
 
 import numpy as np
 
-from protocol.bus import Bus
+from protocol.bus import Bus, TypedPublisher
 from protocol.messages import (
     ArmCommand,
     ArmState,
@@ -27,6 +29,7 @@ from protocol.messages import (
     HeadState,
     JobReply,
     JobRequest,
+    Keepalive,
     MeasureRequest,
     MoveAbsolute,
     MoveRelative,
@@ -46,12 +49,21 @@ class CommandRejected(VservoError):
 
 
 class CellClient:
-    def __init__(self, bus: Bus, move_timeout_s: float = 30.0) -> None:
+    def __init__(self, bus: Bus, move_timeout_s: float = 30.0, lease_ms: int = 500) -> None:
+        """Waiting moves are owned by this client: the arm halts at once when this client's
+        process dies (its liveliness token goes), and after ``lease_ms`` without a
+        keepalive (network cut, hung client). ``lease_ms`` 0 disables both."""
         self.bus = bus
         self.keys = bus.keys
         self.ids = itertools.count(int(time.time() * 1000) % 1_000_000_000)
         self.move_timeout_s = move_timeout_s
+        self.lease_ms = lease_ms
         self._arm: Latest[ArmStateMsg] | None = None
+        self._keepalive: TypedPublisher | None = None
+        self.owner = ""
+        if lease_ms > 0:
+            self.owner = self.keys.client_alive(f"{bus.sender}-{os.getpid()}-{id(self):x}")
+            bus.declare_token(self.owner)
 
     # ------------------------------------------------------------ arm
 
@@ -63,19 +75,36 @@ class CellClient:
         speed_scale: float = 1.0,
         timeout_s: float | None = None,
     ) -> CommandReply:
+        leased = wait and self.lease_ms > 0 and not isinstance(action, Stop)
         cmd = ArmCommand(
             header=self.bus.header(stage="command"),
             command_id=next(self.ids),
             action=action,
             wait=wait,
             speed_scale=speed_scale,
+            lease_ms=self.lease_ms if leased else 0,
+            owner=self.owner if leased else "",
         )
-        reply = self.bus.request(
-            self.keys.arm_command, cmd, CommandReply, timeout_s=timeout_s or self.move_timeout_s
-        )
+        done = threading.Event()
+        if leased:
+            threading.Thread(target=self._keep_alive, args=(cmd.command_id, done),
+                             name="keepalive", daemon=True).start()
+        try:
+            reply = self.bus.request(
+                self.keys.arm_command, cmd, CommandReply,
+                timeout_s=timeout_s or self.move_timeout_s)
+        finally:
+            done.set()
         if reply.status == "rejected":
             raise CommandRejected(type(action).__name__, reply)
         return reply
+
+    def _keep_alive(self, command_id: int, done: threading.Event) -> None:
+        if self._keepalive is None:
+            self._keepalive = self.bus.publisher(self.keys.arm_keepalive, "command")
+        period = self.lease_ms / 5000.0  # five chances per lease (scheduling jitter)
+        while not done.wait(period):
+            self._keepalive.put(Keepalive(header=self.bus.header(), command_id=command_id))
 
     def move_to(
         self,

@@ -47,13 +47,28 @@ class ArmDriver(ABC):
         """(lo (6,), hi (6,)) in radians."""
 
     @abstractmethod
-    def move_to(
-        self, p_tip_base_m: np.ndarray, quat_tip_base: np.ndarray, speed_m_s: float
-    ) -> None:
-        """Start a motion of the hand tip to ``p_tip_base_m`` (3,) with orientation
-        ``quat_tip_base`` (4,) (w, x, y, z); returns once the motion is under way.
+    def solve(self, p_tip_base_m: np.ndarray, quat_tip_base: np.ndarray) -> np.ndarray:
+        """Joint angles (6,) that put the hand tip at ``p_tip_base_m`` (3,) with orientation
+        ``quat_tip_base`` (4,) (w, x, y, z), from the current joints; nothing moves.
 
-        Raises DriverError if the pose is unreachable (IK fails, joint limits)."""
+        Raises DriverError if the pose is unreachable."""
+
+    @abstractmethod
+    def condition(self, q_rad: np.ndarray) -> float:
+        """Condition number of the arm Jacobian at ``q_rad`` (6,) (singularity measure)."""
+
+    @abstractmethod
+    def move_to(self, p_tip_base_m: np.ndarray, quat_tip_base: np.ndarray, speed_m_s: float,
+                accel_m_s2: float, lease_ms: int = 0) -> None:
+        """Start a motion of the hand tip to ``p_tip_base_m`` with ``quat_tip_base``, whose
+        peak speed and acceleration stay within the limits; returns once under way.
+
+        ``lease_ms`` > 0: the motion is halted by the robot controller itself when
+        :meth:`keepalive` is not called for that long (the driver process died).
+        Raises DriverError if the pose is unreachable."""
+
+    def keepalive(self) -> None:  # noqa: B027 - optional: only leased motions need it
+        """The commanding side is alive: pass it on to the robot controller's watchdog."""
 
     @abstractmethod
     def wait_settled(self, timeout_s: float, cancel: threading.Event) -> int:

@@ -64,6 +64,8 @@ class ExitEvent:
     name: str
     returncode: int
     when: float
+    restarted: bool = False
+    """Whether the launcher started the process again."""
 
 
 class CellLauncher:
@@ -82,7 +84,10 @@ class CellLauncher:
         extra_env: dict[str, str] | None = None,
         service_args: dict[str, list[str]] | None = None,
         router: bool = True,
+        restart: bool = True,
     ) -> None:
+        """``restart``: start a process again when it exits unexpectedly (at most 5 times a
+        minute each); its exit is reported in ``events`` either way."""
         self.run_dir = run_dir
         # router=False: join the router another launcher runs at host:port (several cells
         # on one router, each in its own key space).
@@ -99,6 +104,9 @@ class CellLauncher:
         self.specs: dict[str, ProcSpec] = {}
         self.events: list[ExitEvent] = []
         self.on_exit: Callable[[ExitEvent], None] | None = None
+        self.restart = restart
+        self.restarts: dict[str, list[float]] = {}
+        self._spawn_lock = threading.Lock()
         self._stopping = threading.Event()
         self._monitor: threading.Thread | None = None
         os.makedirs(run_dir, exist_ok=True)
@@ -197,21 +205,31 @@ class CellLauncher:
                     f" logs in {self.run_dir}"
                 )
 
+    MAX_RESTARTS_PER_MIN = 5
+
     def _watch(self) -> None:
-        while not self._stopping.wait(0.2):
+        seen: dict[str, int] = {}  # pid of the process an exit was already handled for
+        while not self._stopping.wait(0.1):
             for name, proc in list(self.procs.items()):
                 rc = proc.poll()
-                if rc is not None and not any(e.name == name for e in self.events):
-                    ev = ExitEvent(name, rc, time.time())
-                    self.events.append(ev)
-                    log.error(
-                        "%s exited with code %d; the other processes keep running (its log: %s)",
-                        name,
-                        rc,
-                        os.path.join(self.run_dir, f"{name}.log"),
-                    )
-                    if self.on_exit:
-                        self.on_exit(ev)
+                if rc is None or seen.get(name) == proc.pid or self._stopping.is_set():
+                    continue
+                seen[name] = proc.pid
+                recent = [t for t in self.restarts.get(name, []) if time.time() - t < 60.0]
+                again = self.restart and len(recent) < self.MAX_RESTARTS_PER_MIN
+                ev = ExitEvent(name, rc, time.time(), restarted=again)
+                self.events.append(ev)
+                log.error("%s exited with code %d; %s (its log: %s)", name, rc,
+                          "restarting it" if again else "the other processes keep running",
+                          os.path.join(self.run_dir, f"{name}.log"))
+                if again:
+                    with self._spawn_lock:  # never start anything once stop() has begun
+                        if self._stopping.is_set():
+                            return
+                        self.restarts[name] = [*recent, time.time()]
+                        self._spawn(self.specs[name])
+                if self.on_exit:
+                    self.on_exit(ev)
 
     def kill(self, name: str, sig: int = signal.SIGKILL) -> None:
         self.procs[name].send_signal(sig)
@@ -221,7 +239,8 @@ class CellLauncher:
 
     def stop(self, timeout_s: float = 8.0) -> None:
         """SIGTERM everything (router last), then SIGKILL what is left."""
-        self._stopping.set()
+        with self._spawn_lock:
+            self._stopping.set()
         order = [n for n in reversed(list(self.procs)) if n != "router"] + (
             ["router"] if "router" in self.procs else []
         )

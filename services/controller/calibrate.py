@@ -12,12 +12,17 @@ stays as it was and the job answers with the cause.
 
 ``servo_spot``: Q* is the light spot detected in both images, Q the hand tip; the stacked
 Jacobian of eq. (11) on the calibrated M1, M2 and the control law of eq. (10) move the
-hand until ``||Q* - Q|| <= eta`` (or a cycle limit).
+hand until ``||Q* - Q|| <= eta`` (or a cycle limit, or exactly ``fixed_cycles``), with
+Broyden's Jacobian update and an adaptive servo factor as options.
+
+``look_and_move``: the baseline servoing beats: triangulate the light spot with M1, M2
+and move there in one step.
 """
 
 from __future__ import annotations
 
 import logging
+import math
 import os
 import time
 from dataclasses import asdict
@@ -27,11 +32,15 @@ import numpy as np
 
 from protocol.messages import Calibrated, CalibratedCamera, Features, ServoStatus
 from services.controller.jobs import JOBS, JobContext, Params, _write, collect_samples
+from services.controller.stepper import ArmStepper
 from vservo import calibration as calib
 from vservo.cell import ARM_BOX, WORKING_SPACE
+from vservo.client import CommandRejected
 from vservo.errors import CalibrationError, ServoError
-from vservo.geometry import back_project_ray, estimate_projection, optical_axis
+from vservo.geometry import back_project_ray, estimate_projection, optical_axis, triangulate
 from vservo.servo import (
+    AdaptiveGain,
+    BroydenConfig,
     CycleRecord,
     Measurement,
     ServoResult,
@@ -39,6 +48,7 @@ from vservo.servo import (
     run_servo,
     stereo_point_task,
 )
+from vservo.servo import ServoStatus as ServoStatus_
 
 log = logging.getLogger("vservo.controller")
 
@@ -92,31 +102,6 @@ def _spot(f: Features, cam: int) -> np.ndarray:
     return np.array([p.x_px, p.y_px])
 
 
-class ArmStepper:
-    """The actuation side of a servo task: applies C and reports the reached state."""
-
-    def __init__(self, ctx: JobContext, task: str) -> None:
-        self.ctx = ctx
-        self.task = task
-        self.done_ns = 0
-        self.p_base_m = np.array(ctx.client.arm_state().p_tip_base_m)
-
-    def move_to(self, p: np.ndarray) -> np.ndarray:
-        reply = self.ctx.client.move_to(p)
-        if reply.arm is None or reply.done_ns == 0:
-            raise ServoError("the arm gave no settled state")
-        self.done_ns = reply.done_ns
-        self.p_base_m = np.array(reply.arm.p_tip_base_m)
-        return self.p_base_m
-
-    def measure(self, kinds: tuple[str, ...] = ("hand_tip",)) -> Features:
-        # Measure only on a frame captured after the last motion was done.
-        f = self.ctx.client.measure(not_before_ns=self.done_ns, kinds=kinds)
-        if f.capture_ns < self.done_ns:
-            raise ServoError("frame captured before the motion was done")
-        return f
-
-
 def _publish_cycle(ctx: JobContext, task: str, rec: CycleRecord, p_base: np.ndarray) -> None:
     ctx.publish(
         ServoStatus(
@@ -145,6 +130,8 @@ def _cycles_json(res: ServoResult) -> list[dict[str, Any]]:
             "gain": c.gain,
             "applied": c.applied,
             "stamps": dict(c.stamps),
+            "confidence": c.confidence,
+            "jacobian_note": c.jacobian_note,
         }
         for c in res.cycles
     ]
@@ -302,7 +289,9 @@ def job_calibrate(ctx: JobContext, params: Params) -> tuple[str, Params]:
     do_axes = bool(params.get("axes", True))
     do_sharp = bool(params.get("sharp_view", True)) and do_axes
     head = ctx.client.head_state()
-    image_size = (640, 480)
+    # The image centre (axis servo) and corners (sharp view) depend on the cameras' size.
+    first = ctx.client.capture()
+    image_size = (first.left.width, first.left.height)
 
     samples = collect_samples(ctx, places, "calibrate")
     usable = [s_ for s_ in samples if s_.usable]
@@ -407,12 +396,12 @@ def job_calibrate(ctx: JobContext, params: Params) -> tuple[str, Params]:
                     M=[float(v) for v in np.ravel(c.M)],
                     rms_px=c.rms_px,
                     axis_p1_base_m=None if c.axis is None else tuple(c.axis.p1_base_m),  # type: ignore[arg-type]
-                    axis_p2_base_m=None if c.axis is None else tuple(c.axis.p2_base_m),
-                )  # type: ignore[arg-type]
+                    axis_p2_base_m=None if c.axis is None else tuple(c.axis.p2_base_m),  # type: ignore[arg-type]
+                )
                 for c in cams
             ],
             samples_base_m=[tuple(float(v) for v in row) for row in P],  # type: ignore[misc]
-            residuals_px=[tuple(float(v) for v in row) for row in residuals],
+            residuals_px=[tuple(float(v) for v in row) for row in residuals],  # type: ignore[misc]
         )
     )  # type: ignore[misc]
     elapsed = time.monotonic() - t0
@@ -430,13 +419,81 @@ def job_calibrate(ctx: JobContext, params: Params) -> tuple[str, Params]:
     return saved, summary
 
 
+def _bool(params: Params, name: str, default: bool) -> bool:
+    v = params.get(name, default)
+    if not isinstance(v, bool):
+        raise ServoError(f"parameter {name} must be true or false, got {v!r}")
+    return v
+
+
+def servo_options(params: Params, s: float) -> tuple[BroydenConfig | None, AdaptiveGain | None]:
+    """The servo's options beyond the paper, from job parameters (off by default).
+
+    ``broyden``: Broyden's rank-one update of the stacked Jacobian from each cycle's motion
+    (``broyden_min_step_m``: smaller motions are not learned from, since image noise
+    dominates their image motion; ``broyden_max_condition_growth``: the conditioning guard).
+    ``adaptive``: ViSP's adaptive servo factor, ``s`` far from the goal (where the Jacobian
+    of the start place is the poorest model of the path) rising to ``adaptive_gain_at_zero``
+    near it (where the steps are small and the model good), halfway at
+    ``adaptive_half_px`` of ``||Q* - Q||``.
+    """
+    broyden = None
+    if _bool(params, "broyden", False):
+        broyden = BroydenConfig(
+            alpha=_float(params, "broyden_alpha", 1.0, 0.01, 1.0),
+            min_step=_float(params, "broyden_min_step_m", 5e-4, 0.0, 0.05),
+            max_condition_growth=_float(params, "broyden_max_condition_growth", 100.0, 1.0, 1e6),
+        )
+    adaptive = None
+    if _bool(params, "adaptive", False):
+        g0 = max(s, _float(params, "adaptive_gain_at_zero", 0.9, 0.01, 2.0))
+        half = _float(params, "adaptive_half_px", 15.0, 0.1, 1000.0)
+        # lambda(x) = (g0 - s) exp(-slope x / (g0 - s)) + s is halfway at x = half.
+        slope = (g0 - s) * math.log(2.0) / half
+        adaptive = AdaptiveGain(
+            gain_at_zero=g0, gain_at_infinity=s, slope_at_zero=slope, max_gain=max(g0, s)
+        )
+    return broyden, adaptive
+
+
+def _settle_here(ctx: JobContext, arm: ArmStepper) -> None:
+    """Start a servo from a settled, freshly reported state.
+
+    The streamed arm state can be a few tens of ms old, which at full simulation speed is
+    centimetres of the motion that brought the hand here; the first step would then be
+    relative to the wrong place, and the first frame could predate the motion's end. A
+    zero relative move answers with the settled state and its stamp.
+    """
+    reply = ctx.client.move_by((0.0, 0.0, 0.0))
+    if reply.arm is None or reply.done_ns == 0:
+        raise ServoError("the arm gave no settled state")
+    arm.done_ns = reply.done_ns
+    arm.p_base_m = np.array(reply.arm.p_tip_base_m)
+
+
 def job_servo_spot(ctx: JobContext, params: Params) -> tuple[str, Params]:
-    """Section 10: servo the hand tip onto the light spot with the stacked Jacobian."""
+    """Section 10: servo the hand tip onto the light spot with the stacked Jacobian.
+
+    Parameters: ``calibration`` (file), ``s``, ``eta`` (px, on ``||Q* - Q||``), ``eta_mm``
+    (> 0: also stop once ``||J^+ (Q* - Q)||``, the distance left by the Jacobian's account,
+    is below it: status "stopped", a success), ``max_cycles``; ``fixed_cycles`` = N > 0
+    runs exactly N cycles whatever the error (as the paper's Table 1: 11), which is then
+    the job's success; ``broyden``, ``adaptive``
+    (see :func:`servo_options`). The job never looks at the world: its only stop criteria
+    are image ones; an experiment judges the cycles from their stamps. Every cycle's
+    arm-reported hand tip, Q, Q*, control, gain and stamps go to ``servo_spot.json``, also
+    when the servo fails (then the job answers with the cause).
+    """
     path = str(params.get("calibration", ctx.calibration_path or calib.DEFAULT_PATH))
     cal = calib.load(path)
     s = _float(params, "s", 0.5, 0.01, 2.0)
     eta = _float(params, "eta", 0.3, 0.0, 50.0)
     max_cycles = _int(params, "max_cycles", 30, 1, 500)
+    fixed = _int(params, "fixed_cycles", 0, 0, 500)
+    eta_m = _float(params, "eta_mm", 0.0, 0.0, 100.0) * 1e-3
+    broyden, adaptive = servo_options(params, s)
+    if fixed:
+        eta, eta_m, max_cycles = 0.0, 0.0, fixed
     head = ctx.client.head_state()
     moved = cal.head_moved(head)
     if moved:
@@ -444,6 +501,7 @@ def job_servo_spot(ctx: JobContext, params: Params) -> tuple[str, Params]:
             "the head moved since calibration (%s): servoing on stale matrices", "; ".join(moved)
         )
     arm = ArmStepper(ctx, "servo_spot")
+    _settle_here(ctx, arm)
     f0 = arm.measure(("hand_tip", "light_spot"))
     q_star = np.concatenate([_spot(f0, 0), _spot(f0, 1)])
     task = stereo_point_task(
@@ -455,17 +513,33 @@ def job_servo_spot(ctx: JobContext, params: Params) -> tuple[str, Params]:
         max_cycles=max_cycles,
         name="servo_spot",
         divergence_ratio=20.0,
+        broyden=broyden,
+        adaptive_gain=adaptive,
     )
 
     def measure(_cycle: int) -> Measurement:
         f = arm.measure()
         q = np.concatenate([_tip(f, 0, ctx.min_confidence), _tip(f, 1, ctx.min_confidence)])
+        conf = min(
+            (p.confidence for p in f.points if p.kind == "hand_tip"), default=float("nan")
+        )
         return Measurement(
-            q=q, stamps={"capture_ns": float(f.capture_ns), "done_ns": float(arm.done_ns)}
+            q=q,
+            stamps={"capture_ns": float(f.capture_ns), "done_ns": float(arm.done_ns)},
+            confidence=conf,
         )
 
     def actuate(c: np.ndarray) -> np.ndarray:
         return arm.move_to(arm.p_base_m + c)
+
+    def near_enough(rec: CycleRecord) -> bool:
+        # ||J^+ (Q* - Q)||, the distance the Jacobian says is left: the part of the image
+        # error that a motion can remove. The rest (detections not exactly consistent with
+        # one 3D point, ~0.3-0.5 px here) is out of any motion's reach, so on the image
+        # error alone a tight eta would never be met.
+        return bool(
+            eta_m > 0.0 and rec.applied and float(np.linalg.norm(rec.control)) < eta_m * rec.gain
+        )
 
     res = run_servo(
         task,
@@ -473,30 +547,42 @@ def job_servo_spot(ctx: JobContext, params: Params) -> tuple[str, Params]:
         actuate,
         arm.p_base_m,
         on_cycle=lambda r: _publish_cycle(ctx, "servo_spot", r, arm.p_base_m),
+        stop_when=near_enough,
     )
+    ok = res.ok or (bool(fixed) and res.status is ServoStatus_.MAX_CYCLES)
     out = _write(
         ctx,
         "servo_spot.json",
         {
+            "ok": ok,
             "converged": res.converged,
             "status": str(res.status),
             "reason": res.reason,
             "final_p_tip_base_m": arm.p_base_m.tolist(),
+            "final_done_ns": arm.done_ns,
             "q_star": q_star.tolist(),
+            "q_star_capture_ns": f0.capture_ns,
             "final_error_px": res.final_error,
             "head_moved": moved,
             "s": s,
             "eta": eta,
+            "eta_mm": eta_m * 1e3,
+            "max_cycles": max_cycles,
+            "fixed_cycles": fixed,
+            "broyden": None if broyden is None else asdict(broyden),
+            "adaptive": None if adaptive is None else asdict(adaptive),
             "cycles": _cycles_json(res),
+            "stages_ms": arm.stages_ms(),
         },
     )
     ctx.status(
         "servo_spot", len(res.cycles), arm.p_base_m.tolist(), [], done=True, message=res.reason
     )
-    if not res.converged:
+    if not ok:
         raise ServoError(f"light-spot servo did not converge: {res.reason}")
     return out, {
         "cycles": len(res.cycles),
+        "actuations": res.n_actuations,
         "final_error_px": round(res.final_error, 3),
         "x_m": float(arm.p_base_m[0]),
         "y_m": float(arm.p_base_m[1]),
@@ -504,5 +590,49 @@ def job_servo_spot(ctx: JobContext, params: Params) -> tuple[str, Params]:
     }
 
 
+def job_look_and_move(ctx: JobContext, params: Params) -> tuple[str, Params]:
+    """Section 10's "ultimate look-and-move" baseline: one look, one move, no feedback.
+
+    The light spot is detected in both images, triangulated with the calibrated M1, M2
+    (stale if the head moved since) and the hand is sent there in one step. The job
+    reports the triangulated goal and the arm's reached place; how far that is from the
+    real goal is for an experiment to judge. A goal outside the arm's box is refused by the
+    arm driver: then the job fails with that cause (the triangulated goal is still written).
+    """
+    path = str(params.get("calibration", ctx.calibration_path or calib.DEFAULT_PATH))
+    cal = calib.load(path)
+    head = ctx.client.head_state()
+    moved = cal.head_moved(head)
+    arm = ArmStepper(ctx, "look_and_move")
+    _settle_here(ctx, arm)
+    f0 = arm.measure(("hand_tip", "light_spot"))
+    spots = np.array([_spot(f0, 0), _spot(f0, 1)])
+    goal = triangulate([cal.M1, cal.M2], spots)
+    record: dict[str, Any] = {
+        "ok": False,
+        "spot_px": spots.tolist(),
+        "spot_capture_ns": f0.capture_ns,
+        "goal_base_m": goal.tolist(),
+        "start_p_tip_base_m": arm.p_base_m.tolist(),
+        "head_moved": moved,
+        "reason": "",
+    }
+    try:
+        arm.move_to(goal)
+    except (CommandRejected, ServoError) as exc:
+        record["reason"] = f"move to the triangulated goal refused: {exc}"
+        _write(ctx, "look_and_move.json", record)
+        raise ServoError(str(record["reason"])) from None
+    record.update(ok=True, final_p_tip_base_m=arm.p_base_m.tolist(), final_done_ns=arm.done_ns)
+    out = _write(ctx, "look_and_move.json", record)
+    ctx.status("look_and_move", 1, arm.p_base_m.tolist(), [], done=True, message="moved")
+    return out, {
+        "goal_x_m": float(goal[0]),
+        "goal_y_m": float(goal[1]),
+        "goal_z_m": float(goal[2]),
+    }
+
+
 JOBS["calibrate"] = job_calibrate
 JOBS["servo_spot"] = job_servo_spot
+JOBS["look_and_move"] = job_look_and_move

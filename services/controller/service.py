@@ -19,6 +19,7 @@ from protocol.messages import JobReply, JobRequest
 from services.controller import calibrate as _calibrate  # noqa: F401  (registers its jobs)
 from services.controller.config import ControllerConfig
 from services.controller.jobs import JobContext, get_job
+from services.controller.journal import Journal
 from vservo import calibration as calib
 from vservo.client import CellClient, CommandRejected
 from vservo.errors import CalibrationError, UnknownNameError, VservoError
@@ -41,6 +42,12 @@ class ControllerService(Service):
         self.status_pub = self.bus.publisher(self.keys.servo_status, "state")
         self.calib_pub = self.bus.publisher(self.keys.calibration, "state")
         self._load_calibration()
+        self.journal = Journal(os.path.join(self.cfg.runs_dir, ".controller-journal.json"))
+        for rec in self.journal.recover():
+            log.error("job %s (started %s, run dir %s) was interrupted: the controller stopped"
+                      " while it ran; marked interrupted", rec["job"], rec["started"],
+                      rec["run_dir"])
+            self.bus.count("jobs_interrupted")
         self.bus.serve(self.keys.controller_job, JobRequest, self.on_job, workers=2)
 
     def on_job(self, req: JobRequest) -> JobReply:
@@ -63,9 +70,11 @@ class ControllerService(Service):
             announce=self.calib_pub.put,
             calibration_path=self.cfg.calibration,
         )
+        self.journal.start(req.job, dict(req.params), run_dir)
         try:
             log.info("job %s started (run dir %s)", req.job, run_dir)
             path, summary = job(ctx, req.params)
+            self.journal.end("done", "")
             log.info("job %s done: %s", req.job, summary)
             if req.job == "calibrate":
                 self._load_calibration()
@@ -75,6 +84,7 @@ class ControllerService(Service):
         except (VservoError, RemoteError, RequestTimeout, CommandRejected) as exc:
             self.bus.count("job_failed")
             log.error("job %s failed: %s", req.job, exc)
+            self.journal.end("failed", str(exc))
             self._safe_stop()
             return JobReply(header=self.bus.header(), job=req.job, ok=False, message=str(exc))
         finally:

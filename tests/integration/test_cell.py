@@ -31,7 +31,7 @@ def test_arm_reaches_commanded_positions(cell: CellHandle) -> None:
 
 def test_target_outside_working_space_is_refused(cell: CellHandle) -> None:
     before = np.array(cell.client.arm_state().p_tip_base_m)
-    outside = [*np.array(WORKING_SPACE.centre_base_m), 0.0, 0.5, 0.0]
+    outside = np.array(WORKING_SPACE.centre_base_m) + np.array([0.0, 0.5, 0.0])
     with pytest.raises(CommandRejected, match="outside the working space"):
         cell.client.move_to(outside)
     after = np.array(cell.client.arm_state().p_tip_base_m)

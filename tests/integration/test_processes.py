@@ -41,7 +41,7 @@ def test_status_lists_every_service(cell: CellHandle) -> None:
 
 
 def test_killing_one_service_leaves_the_others_up() -> None:
-    h = start_cell("kill", fps=2.0, record=False)
+    h = start_cell("kill", fps=2.0, record=False, restart=False)
     try:
         victim = "features"
         h.launcher.kill(victim)
@@ -50,6 +50,7 @@ def test_killing_one_service_leaves_the_others_up() -> None:
             time.sleep(0.1)
         assert [e.name for e in h.launcher.events] == [victim]
         assert h.launcher.events[0].returncode == -9
+        assert not h.launcher.events[0].restarted
         time.sleep(1.0)
         alive = {service_from_key(k) for k in h.bus.alive(h.keys.alive_all, 2.0)}
         assert alive == (set(SERVICES) | {"world"}) - {victim}
@@ -62,3 +63,20 @@ def test_killing_one_service_leaves_the_others_up() -> None:
     finally:
         h.close()
     assert all(p.poll() is not None for p in h.launcher.procs.values()), "processes left behind"
+
+
+def test_the_launcher_restarts_a_dead_service(cell: CellHandle) -> None:
+    cell.launcher.kill("head_driver")
+    deadline = time.time() + 20
+    while time.time() < deadline:
+        alive = {service_from_key(k) for k in cell.bus.alive(cell.keys.alive_all, 1.0)}
+        if "head_driver" in alive and any(e.name == "head_driver" and e.restarted
+                                          for e in cell.launcher.events):
+            break
+        time.sleep(0.2)
+    else:
+        raise AssertionError("head_driver was not restarted")
+    time.sleep(0.5)
+    assert cell.client.head_state().focal_length_m[0] > 0
+    # Restarts are expected here; remove the event so other tests see a clean record.
+    cell.launcher.events[:] = [e for e in cell.launcher.events if e.name != "head_driver"]

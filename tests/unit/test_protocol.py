@@ -67,6 +67,7 @@ def examples() -> dict[type, m.Message]:
         m.ArmCommand(
             header=hdr(), command_id=2, action=m.MoveAbsolute(p_tip_base_m=(0.5, 0.1, 0.4))
         ),
+        m.Keepalive(header=hdr(), command_id=2),
         m.CommandReply(header=hdr(), command_id=2, status="done", arm=arm(), done_ns=9),
         m.Features(
             header=hdr(),
