@@ -1,0 +1,137 @@
+"""Property-based fuzzing of every key the services listen to.
+
+Payloads are derived from valid messages: truncated, random bytes, and one field replaced
+by a value of the wrong kind (NaN, infinities, huge integers, strings for numbers, huge or
+wrong-length arrays, maps for lists). Each must be refused (an error reply where a reply is
+due), counted, and leave the service alive with its memory flat.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import msgpack
+import psutil
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import protocol.messages as m
+from protocol import encode
+from protocol.keys import SERVICES
+from tests.conftest import CellHandle
+from tests.unit.test_protocol import examples
+
+pytestmark = pytest.mark.integration
+
+BAD_VALUES = [math.nan, math.inf, -math.inf, 2**64 - 1, -(2**63), "x" * 5000, None,
+              [0.0] * 100_000, {"a": 1}, [1.0], b"\x00" * 10_000]
+
+
+def targets(cell: CellHandle) -> list[tuple[str, type, bool]]:
+    k = cell.keys
+    return [
+        (k.arm_command, m.ArmCommand, True), (k.head_command, m.HeadCommand, True),
+        (k.stereo_capture, m.CaptureRequest, True), (k.overhead_capture, m.CaptureRequest, True),
+        (k.features_measure, m.MeasureRequest, True), (k.controller_job, m.JobRequest, True),
+        (k.health("arm_driver"), m.Ping, True),
+        (k.arm_stop, m.ArmCommand, False), (k.arm_keepalive, m.Keepalive, False),
+        (k.head_state, m.HeadStateMsg, False), (k.stereo_frames, m.StereoFrame, False),
+        (k.sim_joints, m.SimJoints, False), (k.sim_actuate, m.SimActuate, False),
+        (k.sim_control, m.SimControl, False), (k.sim_scene, m.SimScene, False),
+        (k.sim_keepalive, m.Keepalive, False),
+    ]
+
+
+def _paths(d: Any, prefix: tuple = ()) -> list[tuple]:
+    out = [prefix] if prefix else []
+    if isinstance(d, dict):
+        for key, v in d.items():
+            out += _paths(v, (*prefix, key))
+    elif isinstance(d, list) and d and len(d) < 20:
+        for i, v in enumerate(d):
+            out += _paths(v, (*prefix, i))
+    return out
+
+
+def _mutate(data: bytes, path_index: int, value: Any) -> bytes:
+    d = msgpack.unpackb(data, raw=False)
+    paths = _paths(d)
+    path = paths[path_index % len(paths)]
+    cur = d
+    for p in path[:-1]:
+        cur = cur[p]
+    cur[path[-1]] = value
+    return msgpack.packb(d)
+
+
+def payloads(example: bytes) -> st.SearchStrategy[bytes]:
+    return st.one_of(
+        st.integers(0, len(example) - 1).map(lambda n: example[:n]),
+        st.binary(max_size=2048),
+        st.tuples(st.integers(0, 10_000), st.sampled_from(BAD_VALUES)).map(
+            lambda t: _mutate(example, *t)),
+    )
+
+
+def rss_mb(cell: CellHandle) -> dict[str, float]:
+    return {n: psutil.Process(p.pid).memory_info().rss / 2**20
+            for n, p in cell.launcher.procs.items() if p.poll() is None}
+
+
+def health(cell: CellHandle) -> dict[str, m.Health]:
+    b = cell.bus
+    return {h.service: h for h in b.request_all(b.keys.health_all, m.Ping(header=b.header()),
+                                                m.Health, timeout_s=3.0)}
+
+
+def test_fuzz_every_key(cell: CellHandle) -> None:
+    ex = examples()
+    tgts = targets(cell)
+    ex[m.ArmCommand] = m.ArmCommand(header=cell.bus.header(), command_id=1, wait=False,
+                                    action=m.MoveRelative(dp_base_m=(0.0, 0.0, 0.0)))
+    ex[m.Keepalive] = m.Keepalive(header=cell.bus.header(), command_id=1)
+    encoded = {cls: encode(ex[cls]) for _, cls, _ in tgts}
+    # Warm up (first replies allocate caches), then take the memory baseline.
+    for key, cls, query in tgts:
+        if query:
+            list(cell.bus.session.get(key, payload=b"\x00", timeout=3.0))
+    time.sleep(1.0)
+    before = rss_mb(cell)
+    h0 = health(cell)
+    sent = {"query": 0, "put": 0}
+
+    @settings(max_examples=160, derandomize=True, deadline=None, database=None,
+              suppress_health_check=list(HealthCheck))
+    @given(st.integers(0, len(tgts) - 1).flatmap(
+        lambda i: st.tuples(st.just(i), payloads(encoded[tgts[i][1]]))))
+    def one(arg: tuple[int, bytes]) -> None:
+        i, payload = arg
+        key, _cls, query = tgts[i]
+        if query:
+            replies = list(cell.bus.session.get(key, payload=payload, timeout=5.0))
+            assert replies, f"{key} did not answer a fuzzed request"
+            sent["query"] += 1
+        else:
+            cell.bus.session.put(key, payload)
+            sent["put"] += 1
+            time.sleep(0.01)
+
+    one()
+    assert sent["query"] + sent["put"] >= 150, sent
+    time.sleep(1.5)
+    after = rss_mb(cell)
+    h1 = health(cell)
+    assert set(h1) == set(SERVICES), "a service died or stopped answering"
+    refused = sum(v for s in h1.values() for k, v in s.counters.items()
+                  if k.startswith(("rx_bad", "rq_bad"))) - sum(
+        v for s in h0.values() for k, v in s.counters.items() if k.startswith(("rx_bad", "rq_bad")))
+    assert refused >= 0.5 * sent["query"], (refused, sent)
+    for name, mb in after.items():
+        assert mb - before.get(name, mb) < 40.0, f"{name} grew {mb - before[name]:.0f} MB"
+    assert cell.launcher.events == []
+    # Still serving.
+    r = cell.client.move_by((0.0, 0.0, 0.0))
+    assert r.status == "done"
