@@ -13,10 +13,14 @@ class FeaturesConfig:
     stream: bool = True
     """Also measure on every streamed frame (for viewers and the recorder)."""
     capture_timeout_s: float = 3.0
+    stale_frame_ms: float = 100.0
+    """A streamed frame older than this on arrival is counted as stale."""
+    inject_delay_ms: float = 0.0
+    """Fault injection for tests and drills: extra time spent per measurement."""
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> FeaturesConfig:
-        return cls(stream=not args.no_stream)
+        return cls(stream=not args.no_stream, inject_delay_ms=args.inject_delay_ms)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -26,4 +30,6 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="measure on request only, not on every streamed frame",
     )
+    p.add_argument("--inject-delay-ms", type=float, default=0.0,
+                   help="fault injection: add this much time to every measurement (tests)")
     return p

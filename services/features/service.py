@@ -42,6 +42,7 @@ class FeaturesService(Service):
         super().__init__(args)
         self.cfg = FeaturesConfig.from_args(args)
         self.tip = HandTipDetector()
+        self._last_seq: int | None = None
 
     def setup(self) -> None:
         self.pub = self.bus.publisher(self.keys.features, "state")
@@ -55,6 +56,8 @@ class FeaturesService(Service):
         trace = [*frame.header.trace, Stamp(stage="features_rx", stamp_ns=time.time_ns())]
         points: list[PointFeature] = []
         scalars: dict[str, float] = {}
+        if self.cfg.inject_delay_ms > 0:
+            time.sleep(self.cfg.inject_delay_ms * 1e-3)
         for cam, image in enumerate((frame.left, frame.right)):
             img = image.to_array()
             if img.ndim != 2:
@@ -91,7 +94,18 @@ class FeaturesService(Service):
             scalars=scalars,
         )
 
+    def _account(self, frame: StereoFrame) -> None:
+        """Count frames the stream lost (sequence gaps: newest-only delivery, DROP) and frames
+        older than the budget when they reach us."""
+        age_ms = (time.time_ns() - frame.header.stamp_ns) * 1e-6
+        if age_ms > self.cfg.stale_frame_ms:
+            self.bus.count("stale_frames")
+        if self._last_seq is not None and frame.frame_seq > self._last_seq + 1:
+            self.bus.count("dropped_frames", frame.frame_seq - self._last_seq - 1)
+        self._last_seq = frame.frame_seq
+
     def on_frame(self, frame: StereoFrame) -> None:
+        self._account(frame)
         self.pub.put(self.measure(frame, STREAM_KINDS))
 
     def on_measure(self, req: MeasureRequest) -> Features:

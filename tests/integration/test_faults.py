@@ -217,3 +217,24 @@ def test_a_camera_that_stops_ends_the_servo_task_with_a_clear_error(fresh: CellH
     # Once it delivers again, measuring works.
     time.sleep(1.0)
     assert h.client.measure().get("hand_tip", 0) is not None
+
+
+def test_latency_bench_reports_a_slowed_stage_over_budget(tmp_path) -> None:
+    """End to end: features slowed on purpose by 60 ms; the checker flags that stage."""
+    from vservo.bench.latency import collect_cycles
+    from vservo.experiments import Lab
+    from vservo.latency import check, get_budget
+
+    h = start_cell("slow", fps=2.0, record=False,
+                   service_args={"features": ["--inject-delay-ms", "60"]})
+    try:
+        lab = Lab(h.launcher.endpoint, h.launcher.cell, str(tmp_path))
+        try:
+            samples = collect_cycles(lab, str(tmp_path), 4)
+        finally:
+            lab.close()
+    finally:
+        h.close()
+    rows = {r.stage: r for r in check(samples, get_budget("paper"))}
+    assert rows["feature_extraction"].within is False, rows["feature_extraction"]
+    assert rows["feature_extraction"].p50 >= 60.0
