@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -46,6 +47,45 @@ def unavailable_reason() -> str | None:
     if r.returncode != 0:
         return f"`ip netns exec` failed: {r.stderr.strip()}"
     return None
+
+
+_OURS_NS = re.compile(r"^vs[rab](\d+)$")
+_OURS_VETH = re.compile(r"^v(\d+)[ab]\d+(@\S+)?$")
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def reap_stale() -> list[str]:
+    """Delete namespaces and root veths that a killed run of this test left behind.
+
+    Only names of the form this module makes (``vsr<pid>``, ``v<pid>b<n>``) whose pid is
+    gone; their processes died with that run (``PR_SET_PDEATHSIG``).
+    """
+    gone = []
+    for line in _ip("netns", "list", check=False).stdout.splitlines():
+        name = line.split()[0] if line.split() else ""
+        m = _OURS_NS.match(name)
+        if m and not _pid_alive(int(m.group(1))):
+            _ip("netns", "del", name, check=False)
+            gone.append(name)
+    for line in _ip("-o", "link", "show", check=False).stdout.splitlines():
+        parts = line.split(":")
+        if len(parts) < 2:
+            continue
+        ifname = parts[1].strip()
+        m = _OURS_VETH.match(ifname)
+        if m and not _pid_alive(int(m.group(1))):
+            _ip("link", "del", ifname.split("@")[0], check=False)
+            gone.append(ifname)
+    return gone
 
 
 @dataclass

@@ -38,7 +38,7 @@ import pytest
 from protocol.bus import Bus, BusConfig, RemoteError, RequestTimeout
 from protocol.keys import SERVICES, CellKeys, service_from_key
 from protocol.messages import Health, Ping
-from tests.integration.helpers_netns import Hosts, unavailable_reason
+from tests.integration.helpers_netns import Hosts, reap_stale, unavailable_reason
 from vservo.cell import WORKING_SPACE
 from vservo.client import CellClient
 from vservo.launcher import wait_port
@@ -173,6 +173,7 @@ def multihost_cell(zenoh_config: str | None) -> Iterator[MultiHostCell]:
     why = unavailable_reason()
     if why:
         pytest.skip(f"cannot make network namespaces here: {why}")
+    reap_stale()
     hosts = Hosts()
     run_dir = tempfile.mkdtemp(prefix="vservo-multihost-")
     mh: MultiHostCell | None = None
