@@ -26,7 +26,7 @@ from collections import Counter
 from collections.abc import Callable, Iterable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
-from typing import Literal, TypeVar
+from typing import Any, Literal, TypeVar
 
 import msgspec
 import zenoh
@@ -216,7 +216,7 @@ class Bus:
         Malformed payloads are logged, counted (``rx_bad:<key>``) and dropped; an exception
         in ``on_msg`` is logged and counted (``handler_error:<key>``) and the loop goes on.
         """
-        handler = (
+        handler: Any = (
             zenoh.handlers.RingChannel(1) if latest_only else zenoh.handlers.FifoChannel(depth)
         )
         sub = self.session.declare_subscriber(key, handler)
@@ -328,7 +328,7 @@ class Bus:
         Raises :class:`RemoteError` on an error reply, :class:`RequestTimeout` when no
         queryable answered within ``timeout_s`` (none running, or too slow).
         """
-        kwargs: dict[str, object] = {}
+        kwargs: dict[str, Any] = {}
         if kind == "command":
             kwargs = dict(
                 congestion_control=zenoh.CongestionControl.BLOCK,

@@ -35,7 +35,7 @@ def encode(msg: msgspec.Struct) -> bytes:
 def decode(data: bytes | bytearray | memoryview, cls: type[T]) -> T:
     """Parse ``data`` as a ``cls``; raise :class:`ProtocolError` naming the bad field."""
     try:
-        return _decoder(cls).decode(data)  # type: ignore[no-any-return]
+        return _decoder(cls).decode(data)  # type: ignore[no-any-return, arg-type]
     except msgspec.ValidationError as exc:
         text = str(exc)
         m = _FIELD.search(text)

@@ -35,6 +35,12 @@ Text = Annotated[str, Meta(max_length=4096)]
 NonNeg = Annotated[int, Meta(ge=0)]
 
 
+def vec3(v: object) -> Vec3:
+    """A (3,) array or sequence as the wire's ``(x, y, z)`` tuple of floats."""
+    x, y, z = (float(c) for c in v)  # type: ignore[attr-defined]
+    return (x, y, z)
+
+
 def _check_finite(obj: Struct) -> None:
     # msgspec accepts NaN and inf as floats; a control loop must never see them.
     for name in obj.__struct_fields__:

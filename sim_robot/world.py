@@ -38,6 +38,7 @@ from protocol.messages import (
     SimScene,
     TruthCamera,
     TruthState,
+    vec3,
 )
 from sim_robot import names
 from sim_robot.physics import CellPhysics
@@ -291,8 +292,8 @@ class World:
             cameras=cams,
             light_spot_base_m=None if self._light is None else tuple(self._light.tolist()),  # type: ignore[arg-type]
             ws_centre_base_m=tuple(cfg.ws_centre_base_m),  # type: ignore[arg-type]
-            ws_size_m=tuple(cfg.ws_size_m),
-        )  # type: ignore[arg-type]
+            ws_size_m=vec3(cfg.ws_size_m),
+        )
 
     def run(self, stop: threading.Event) -> None:
         dt = float(self.ph.model.opt.timestep)

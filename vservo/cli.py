@@ -227,6 +227,64 @@ def run(
 
 
 @app.command()
+def calibrate(
+    samples: Annotated[int, typer.Option(help="8 (corners), 45 or 225 stopping places")] = 45,
+    grid: Annotated[str, typer.Option(help="instead of --samples: NX,NY,NZ")] = "",
+    output: Annotated[str, typer.Option(help="calibration file (default: the controller's)")] = "",
+    sharp_view: Annotated[bool, typer.Option(help="also measure the field of sharp view")] = True,
+    connect: Connect = "tcp/127.0.0.1:7447",
+    cell: CellOpt = "sim",
+    runs: str = "runs",
+) -> None:
+    """Calibrate by servoing (Sections 4-5): M1, M2, optical axes, fields of sharp view."""
+    params: dict[str, float | int | str | bool] = {"sharp_view": sharp_view}
+    if grid:
+        try:
+            nx, ny, nz = (int(v) for v in grid.split(","))
+        except ValueError:
+            raise typer.BadParameter(f"--grid must be NX,NY,NZ, got {grid!r}") from None
+        params.update(nx=nx, ny=ny, nz=nz)
+        total = nx * ny * nz
+    else:
+        if samples not in (8, 45, 225):
+            raise typer.BadParameter(f"--samples must be 8, 45 or 225, got {samples}")
+        params["samples"] = samples
+        total = samples
+    if output:
+        params["output"] = os.path.abspath(output)
+    run_dir = _run_dir(runs, "calibrate")
+    with _bus(connect, cell) as bus:
+        try:
+            reply = run_job(bus, "calibrate", params, run_dir, total)
+        except (RemoteError, RequestTimeout) as exc:
+            console.print(f"[red]{exc}[/]")
+            raise typer.Exit(2) from None
+    if not reply.ok:
+        console.print(f"[red]calibration failed:[/] {reply.message}")
+        raise typer.Exit(1)
+    from vservo import calibration as calib
+
+    cal = calib.load(str(reply.summary["path"]))
+    t = Table(title=f"calibration {reply.summary['path']}")
+    for col in ("camera", "samples used", "RMS px", "max px", "rejected", "axis point (m)",
+                "axis direction", "sharp view (mm along the axis)"):
+        t.add_column(col)
+    for c in cal.cameras:
+        ax = c.axis
+        sv = c.sharp_view
+        t.add_row(c.name, str(c.n_used), f"{c.rms_px:.3f}", f"{c.max_px:.3f}",
+                  str(len(c.rejected)),
+                  "-" if ax is None else str([round(v, 4) for v in ax.point_base_m]),
+                  "-" if ax is None else str([round(v, 4) for v in ax.direction_base]),
+                  "-" if sv is None else (
+                      f"{'' if sv.near_bounded else '<'}{sv.near_offset_m * 1e3:.0f} .."
+                      f" {'' if sv.far_bounded else '>'}{sv.far_offset_m * 1e3:.0f}"))
+    Console().print(t)
+    console.print(f"{reply.summary['samples']} places in {reply.summary['elapsed_s']} s;"
+                  f" saved {reply.summary['path']}; run dir {run_dir}")
+
+
+@app.command()
 def demo(
     time_scale: Annotated[float, typer.Option(help="1 real time, 0 fast")] = 1.0,
     runs: str = "runs",
@@ -283,6 +341,228 @@ def experiment_calibration(
     console.print(f"results: {run_dir}/calibration_experiment.md (.json, .png)")
     ok = all(r.get("calibrate_ok") and r.get("servo", {}).get("ok") for r in res["rows"].values())
     raise typer.Exit(0 if ok else 1)
+
+
+# ------------------------------------------------------------------ Section 10 (issue 5)
+
+Trials = Annotated[int, typer.Option(help="trials per row (seeded random start places)")]
+Seed = Annotated[int, typer.Option(help="seed of the start places")]
+Variants = Annotated[
+    str, typer.Option(help="controllers: both, paper (P-control) or online (Broyden + adaptive)")
+]
+Camera = Annotated[
+    str, typer.Option(help="stereo cameras: standard (640x480), wide (1280x960) or auto")
+]
+Noise = Annotated[float, typer.Option(help="image noise sigma, grey levels")]
+TimeScale = Annotated[float, typer.Option(help="world time scale (0: as fast as possible)")]
+Record = Annotated[bool, typer.Option(help="write a Rerun recording of the run")]
+Docs = Annotated[str, typer.Option(help="also copy the markdown and PNG to this directory")]
+Samples = Annotated[
+    int, typer.Option(help="render samples per pixel (MSAA; 0: point-sampled, pixel-locked)")
+]
+
+
+def _section10(
+    name: str,
+    rows: list[Any],
+    *,
+    trials: int,
+    seed: int,
+    variants: str | tuple[Any, ...],
+    camera: str,
+    noise_sigma: float,
+    time_scale: float,
+    record: bool,
+    runs: str,
+    docs: str,
+    render_samples: int = 4,
+    title: str = "",
+) -> None:
+    from vservo import section10 as s10
+
+    if isinstance(variants, str):
+        if variants not in s10.VARIANTS:
+            raise typer.BadParameter(f"--variants must be one of {', '.join(s10.VARIANTS)}")
+        variants = s10.VARIANTS[variants]
+    if camera not in ("standard", "wide", "auto"):
+        raise typer.BadParameter("--camera must be standard, wide or auto")
+    cfg = s10.BenchConfig(
+        trials=trials,
+        seed=seed,
+        variants=variants,
+        camera=camera,
+        noise_sigma=noise_sigma,
+        time_scale=time_scale,
+        record=record,
+        render_samples=render_samples,
+    )
+    try:
+        s10.validate(rows, cfg)
+    except s10.Section10Error as exc:
+        console.print(f"[red]refused before anything moved:[/] {exc}")
+        raise typer.Exit(2) from None
+    run_dir = _run_dir(runs, name)
+    try:
+        title = title or s10.TABLES[name][0] if name in s10.TABLES else title
+        res = s10.run_rows(name, rows, cfg, run_dir, console, title=title)
+    except s10.Section10Error as exc:
+        console.print(f"[red]refused before anything moved:[/] {exc}")
+        raise typer.Exit(2) from None
+    paths = s10.write_outputs(res, run_dir, docs or None)
+    s10.print_table(console, res)
+    console.print(f"{name} done in {res['wall_s']} s: " + ", ".join(paths))
+
+
+@experiment_app.command("table1")
+def experiment_table1(
+    trials: Trials = 6,
+    seed: Seed = 1,
+    samples: Annotated[str, typer.Option(help="comma-separated sample counts")] = "225,45,8",
+    s: Annotated[float, typer.Option(help="servo factor")] = 0.5,
+    cycles: Annotated[int, typer.Option(help="servo cycles per trial (the paper: 11)")] = 11,
+    variants: Variants = "both",
+    camera: Camera = "standard",
+    noise_sigma: Noise = 0.5,
+    time_scale: TimeScale = 0.0,
+    record: Record = True,
+    render_samples: Samples = 4,
+    runs: str = "runs",
+    docs: Docs = "",
+) -> None:
+    """Table 1: calibrations with 225, 45, 8 samples; s = 0.5; 11 cycles; final error."""
+    from vservo import section10 as s10
+
+    try:
+        counts = tuple(int(v) for v in samples.split(","))
+    except ValueError:
+        raise typer.BadParameter(
+            f"--samples must be integers like 225,45,8, got {samples!r}"
+        ) from None
+    if cycles < 1:
+        raise typer.BadParameter(f"--cycles must be at least 1, got {cycles}")
+    rows = s10.table1_rows(counts, s=s, cycles=cycles)
+    _section10("table1", rows, trials=trials, seed=seed, variants=variants, camera=camera,
+               noise_sigma=noise_sigma, time_scale=time_scale, record=record, runs=runs,
+               docs=docs, render_samples=render_samples)
+
+
+@experiment_app.command("table2")
+def experiment_table2(
+    trials: Trials = 6,
+    seed: Seed = 1,
+    factors: Annotated[str, typer.Option(help="comma-separated servo factors s")] = "0.5,0.7,1.0",
+    samples: Annotated[int, typer.Option(help="calibration samples: 8, 45, 225")] = 45,
+    stop_mm: Annotated[float, typer.Option(help="stop: error under this, each coordinate")] = 2.0,
+    eta: Annotated[float, typer.Option(help="the controller's own stop, px")] = 0.3,
+    eta_mm: Annotated[
+        float, typer.Option(help="... or when its Jacobian says less than this is left, mm")
+    ] = 0.15,
+    max_cycles: Annotated[int, typer.Option(help="cycle limit of a trial")] = 40,
+    variants: Variants = "both",
+    camera: Camera = "standard",
+    noise_sigma: Noise = 0.5,
+    time_scale: TimeScale = 0.0,
+    record: Record = True,
+    render_samples: Samples = 4,
+    runs: str = "runs",
+    docs: Docs = "",
+) -> None:
+    """Table 2: s = 0.5, 0.7, 1.0; cycles until < 2 mm; final error; oversteering."""
+    from vservo import section10 as s10
+
+    try:
+        fs = tuple(float(v) for v in factors.split(","))
+    except ValueError:
+        raise typer.BadParameter(
+            f"--factors must be numbers like 0.5,0.7,1.0, got {factors!r}"
+        ) from None
+    rows = s10.table2_rows(
+        fs, samples=samples, stop_mm=stop_mm, eta=eta, max_cycles=max_cycles, eta_mm=eta_mm
+    )
+    _section10("table2", rows, trials=trials, seed=seed, variants=variants, camera=camera,
+               noise_sigma=noise_sigma, time_scale=time_scale, record=record, runs=runs,
+               docs=docs, render_samples=render_samples)
+
+
+@experiment_app.command("table3")
+def experiment_table3(
+    trials: Trials = 4,
+    seed: Seed = 1,
+    s: Annotated[float, typer.Option(help="servo factor")] = 0.5,
+    samples: Annotated[int, typer.Option(help="calibration samples: 8, 45, 225")] = 45,
+    stop_mm: Annotated[float, typer.Option(help="stop: error under this, each coordinate")] = 4.0,
+    eta: Annotated[float, typer.Option(help="the controller's own stop, px")] = 0.3,
+    eta_mm: Annotated[
+        float, typer.Option(help="... or when its Jacobian says less than this is left, mm")
+    ] = 0.15,
+    max_cycles: Annotated[int, typer.Option(help="cycle limit of a trial")] = 60,
+    variants: Variants = "both",
+    camera: Camera = "wide",
+    noise_sigma: Noise = 0.5,
+    time_scale: TimeScale = 0.0,
+    record: Record = True,
+    render_samples: Samples = 4,
+    runs: str = "runs",
+    docs: Docs = "",
+) -> None:
+    """Table 3: head disturbed after calibration (the paper's six rows); look-and-move."""
+    from vservo import section10 as s10
+
+    rows = s10.table3_rows(
+        s=s, samples=samples, stop_mm=stop_mm, eta=eta, max_cycles=max_cycles, eta_mm=eta_mm
+    )
+    _section10("table3", rows, trials=trials, seed=seed, variants=variants, camera=camera,
+               noise_sigma=noise_sigma, time_scale=time_scale, record=record, runs=runs,
+               docs=docs, render_samples=render_samples)
+
+
+@experiment_app.command("servo")
+def experiment_servo(
+    pan_deg: Annotated[float, typer.Option(help="pan change after calibration, deg")] = 0.0,
+    tilt_deg: Annotated[float, typer.Option(help="tilt change (> 0 looks down), deg")] = 0.0,
+    focal_delta_mm: Annotated[float, typer.Option(help="focal length change, mm")] = 0.0,
+    s: Annotated[float, typer.Option(help="servo factor")] = 0.5,
+    samples: Annotated[int, typer.Option(help="calibration samples: 8, 45, 225")] = 45,
+    trials: Trials = 10,
+    seed: Seed = 1,
+    eta: Annotated[float, typer.Option(help="the controller's own stop, px")] = 0.3,
+    eta_mm: Annotated[
+        float, typer.Option(help="... or when its Jacobian says less than this is left, mm")
+    ] = 0.15,
+    max_cycles: Annotated[int, typer.Option(help="cycle limit of a trial")] = 60,
+    fixed_cycles: Annotated[int, typer.Option(help="> 0: exactly this many cycles")] = 0,
+    stop_mm: Annotated[float, typer.Option(help="stop: error under this, each coordinate")] = 4.0,
+    broyden: Annotated[bool, typer.Option(help="online Jacobian update (Broyden)")] = False,
+    adaptive: Annotated[bool, typer.Option(help="adaptive servo factor (ViSP)")] = False,
+    camera: Camera = "auto",
+    noise_sigma: Noise = 0.5,
+    time_scale: TimeScale = 0.0,
+    record: Record = True,
+    render_samples: Samples = 4,
+    runs: str = "runs",
+    docs: Docs = "",
+) -> None:
+    """Any row: disturbance, s, samples, eta, options, trials; e.g. --pan-deg 7 --s 0.6."""
+    from vservo import section10 as s10
+
+    d = s10.Disturbance(pan_deg, tilt_deg, focal_delta_mm)
+    variant = s10.Variant("custom", broyden, adaptive)
+    row = s10.Row(
+        key=f"{d.label()}, s = {s:g}, {samples} samples",
+        samples=samples,
+        disturbance=d,
+        spec=s10.ServoSpec(
+            s=s,
+            eta=eta,
+            eta_mm=eta_mm,
+            max_cycles=max(max_cycles, fixed_cycles),
+            fixed_cycles=fixed_cycles,
+            stop_mm=None if fixed_cycles else stop_mm,
+        ),
+    )
+    _section10("servo", [row], trials=trials, seed=seed, variants=(variant,), camera=camera,
+               noise_sigma=noise_sigma, time_scale=time_scale, record=record, runs=runs,
+               docs=docs, render_samples=render_samples, title=f"Servo: {row.key}, {variant.label}")
 
 
 def main() -> None:  # pragma: no cover - console entry point

@@ -17,7 +17,7 @@ import importlib
 import threading
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
 
@@ -150,12 +150,9 @@ ARM_DRIVERS: dict[str, str] = {"sim": "sim_robot.drivers:SimArmDriver"}
 HEAD_DRIVERS: dict[str, str] = {"sim": "sim_robot.drivers:SimHeadDriver"}
 CAMERA_DRIVERS: dict[str, str] = {"sim": "sim_robot.drivers:SimCameraDriver"}
 
-D = TypeVar("D")
-
-
 def load_driver(
-    registry: dict[str, str], kind: str, name: str, base: type[D], ctx: DriverContext
-) -> D:
+    registry: dict[str, str], kind: str, name: str, base: type[Any], ctx: DriverContext
+) -> Any:
     """Import and construct the driver registered as ``name``."""
     if name not in registry:
         raise UnknownNameError(f"{kind} driver", name, list(registry))
@@ -168,6 +165,6 @@ def load_driver(
             f" install its optional extra"
         ) from exc
     cls = getattr(module, cls_name)
-    if not issubclass(cls, base):  # type: ignore[arg-type]
+    if not issubclass(cls, base):
         raise ConfigError(f"{registry[name]} is not a {base.__name__}")
-    return cls(ctx)  # type: ignore[no-any-return]
+    return cls(ctx)

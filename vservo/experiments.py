@@ -22,7 +22,7 @@ from rich.table import Table
 
 from protocol.bus import Bus, BusConfig
 from protocol.keys import CellKeys
-from protocol.messages import SimControl, TruthState
+from protocol.messages import SimControl, TruthState, vec3
 from vservo import calibration as calib
 from vservo.cell import WORKING_SPACE
 from vservo.client import CellClient
@@ -50,10 +50,8 @@ class Lab:
             self.scene.put(SimControl(header=self.bus.header(), hide_light_spot=True))
         else:
             self.scene.put(
-                SimControl(
-                    header=self.bus.header(), light_spot_base_m=tuple(float(v) for v in p_base_m)
-                )
-            )  # type: ignore[arg-type]
+                SimControl(header=self.bus.header(), light_spot_base_m=vec3(p_base_m))
+            )
         # Wait until the world shows it, so the next capture sees the new scene.
         deadline = time.monotonic() + 3.0
         while time.monotonic() < deadline:
@@ -110,6 +108,26 @@ def true_axis(t: TruthState, cam: int) -> Line:
     return Line(np.array(c.centre_base_m), np.array(c.axis_base))
 
 
+def true_sharp_view_mm(cal: calib.Calibration, cam: int, t: TruthState,
+                       sv: calib.SharpView) -> list[float]:
+    """The thin-lens depth of field for a blur circle of one pixel, as offsets (mm) along
+    the scan from its reference point: what the sharpness scan should find."""
+    from sim_robot.scene import SceneConfig
+
+    cfg = SceneConfig()
+    f = float(cal.head["focal_length_m"][cam])
+    S = float(cal.head["focus_distance_m"][cam])
+    A = f / cfg.f_number
+    k = cfg.stereo.pixel_pitch_m * (S - f) / (A * f)
+    c = t.cameras[cam]
+    axis = np.array(c.axis_base) / np.linalg.norm(c.axis_base)
+    d_ref = float(np.dot(np.array(sv.reference_base_m) - np.array(c.centre_base_m), axis))
+    # Offsets run along the estimated axis; project the depth change onto it.
+    cosang = abs(float(np.dot(np.array(sv.direction_base), axis)))
+    near, far = S / (1 + k), (S / (1 - k) if k < 1 else float("inf"))
+    return [(near - d_ref) / cosang * 1e3, (far - d_ref) / cosang * 1e3]
+
+
 def evaluate_calibration(cal: calib.Calibration, t: TruthState) -> dict[str, Any]:
     """M decomposition vs the true camera; estimated axis vs the true axis."""
     centre = np.array(WORKING_SPACE.centre_base_m)
@@ -146,6 +164,7 @@ def evaluate_calibration(cal: calib.Calibration, t: TruthState) -> dict[str, Any
             sv = cc.sharp_view
             row["sharp_view_mm"] = [sv.near_offset_m * 1e3, sv.far_offset_m * 1e3]
             row["sharp_view_bounded"] = [sv.near_bounded, sv.far_bounded]
+            row["sharp_view_true_mm"] = true_sharp_view_mm(cal, cam, t, sv)
         out[cc.name] = row
     return out
 

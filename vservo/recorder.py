@@ -19,6 +19,7 @@ import threading
 import time
 from collections import OrderedDict
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -40,7 +41,7 @@ CAMS = ("left", "right")
 COLOURS = {"hand_tip": (255, 64, 32), "light_spot": (40, 220, 255)}
 
 
-def blueprint() -> object:
+def blueprint() -> Any:
     import rerun.blueprint as rrb
 
     return rrb.Blueprint(

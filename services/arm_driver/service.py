@@ -65,7 +65,7 @@ class ArmService(Service):
 
     def setup(self) -> None:
         self.driver = load_driver(
-            ARM_DRIVERS, "arm", self.cfg.driver, ArmDriver, DriverContext(self.bus, {})  # type: ignore[type-abstract]
+            ARM_DRIVERS, "arm", self.cfg.driver, ArmDriver, DriverContext(self.bus, {})
         )
         self.bus.serve(self.keys.arm_command, ArmCommand, self.on_command, workers=4)
         self.bus.subscribe(self.keys.arm_stop, ArmCommand, self.on_stop_topic)

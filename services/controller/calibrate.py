@@ -430,8 +430,9 @@ def servo_options(params: Params, s: float) -> tuple[BroydenConfig | None, Adapt
     """The servo's options beyond the paper, from job parameters (off by default).
 
     ``broyden``: Broyden's rank-one update of the stacked Jacobian from each cycle's motion
-    (``broyden_min_step_m``: smaller motions are not learned from, since image noise
-    dominates their image motion; ``broyden_max_condition_growth``: the conditioning guard).
+    (``broyden_min_step_m``, 2 mm: smaller motions are not learned from, since near the
+    goal detection noise and bias are a large part of their image motion;
+    ``broyden_max_condition_growth``: the conditioning guard).
     ``adaptive``: ViSP's adaptive servo factor, ``s`` far from the goal (where the Jacobian
     of the start place is the poorest model of the path) rising to ``adaptive_gain_at_zero``
     near it (where the steps are small and the model good), halfway at
@@ -441,7 +442,7 @@ def servo_options(params: Params, s: float) -> tuple[BroydenConfig | None, Adapt
     if _bool(params, "broyden", False):
         broyden = BroydenConfig(
             alpha=_float(params, "broyden_alpha", 1.0, 0.01, 1.0),
-            min_step=_float(params, "broyden_min_step_m", 5e-4, 0.0, 0.05),
+            min_step=_float(params, "broyden_min_step_m", 2e-3, 0.0, 0.05),
             max_condition_growth=_float(params, "broyden_max_condition_growth", 100.0, 1.0, 1e6),
         )
     adaptive = None

@@ -141,7 +141,7 @@ def test_killing_the_arm_driver_halts_the_arm(fresh: CellHandle) -> None:
     assert h.client.move_to(far).status == "done"
 
 
-def _try(fn, *a):  # noqa: ANN001, ANN202
+def _try(fn, *a):  # type: ignore[no-untyped-def]
     try:
         return fn(*a)
     except Exception as exc:

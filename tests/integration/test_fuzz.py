@@ -95,7 +95,7 @@ def test_fuzz_every_key(cell: CellHandle) -> None:
     ex[m.Keepalive] = m.Keepalive(header=cell.bus.header(), command_id=1)
     encoded = {cls: encode(ex[cls]) for _, cls, _ in tgts}
     # Warm up (first replies allocate caches), then take the memory baseline.
-    for key, cls, query in tgts:
+    for key, _cls, query in tgts:
         if query:
             list(cell.bus.session.get(key, payload=b"\x00", timeout=3.0))
     time.sleep(1.0)
