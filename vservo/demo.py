@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import platform
+import signal
 import time
 from typing import Any
 
@@ -24,6 +25,10 @@ def _fmt(s: dict[str, Any], unit: str) -> str:
     return f"median {s['median']:.3f} {unit}, p99 {s['p99']:.3f}, max {s['max']:.3f} (n={s['n']})"
 
 
+def _interrupt(_sig: int, _frame: object) -> None:
+    raise KeyboardInterrupt
+
+
 def run_demo(
     runs: str = "runs",
     time_scale: float = 1.0,
@@ -32,6 +37,10 @@ def run_demo(
     calibrate: bool = True,
 ) -> int:
     console = console or Console(stderr=True)
+    # Ctrl-C (SIGINT, also when a parent shell had it ignored) and SIGTERM both end the
+    # demo through the same clean path: stop every process, write the report.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, _interrupt)
     run_dir = os.path.abspath(os.path.join(runs, time.strftime("%Y%m%d-%H%M%S") + "-demo"))
     os.makedirs(run_dir, exist_ok=True)
     t0 = time.time()

@@ -80,3 +80,36 @@ def test_the_launcher_restarts_a_dead_service(cell: CellHandle) -> None:
     assert cell.client.head_state().focal_length_m[0] > 0
     # Restarts are expected here; remove the event so other tests see a clean record.
     cell.launcher.events[:] = [e for e in cell.launcher.events if e.name != "head_driver"]
+
+
+def test_ctrl_c_during_the_demo_leaves_no_process(tmp_path) -> None:
+    import signal
+    import subprocess
+    import sys
+
+    import psutil
+
+    p = subprocess.Popen([sys.executable, "-m", "vservo", "demo", "--no-calibrate",
+                          "--runs", str(tmp_path)], stdout=subprocess.PIPE,
+                         stderr=subprocess.STDOUT, start_new_session=True, text=True)
+    children: list[psutil.Process] = []
+    try:
+        deadline = time.time() + 60
+        assert p.stdout is not None
+        for line in p.stdout:
+            if "cell up" in line:
+                break
+            assert time.time() < deadline
+        time.sleep(2.0)  # the tour is under way
+        children = psutil.Process(p.pid).children(recursive=True)
+        assert len(children) >= 7
+        os.killpg(p.pid, signal.SIGINT)  # what a terminal's Ctrl-C does
+        p.wait(timeout=30)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    time.sleep(1.0)
+    left = [c for c in children if c.is_running() and c.status() != psutil.STATUS_ZOMBIE]
+    assert not left, [c.cmdline() for c in left]
+    reports = [os.path.join(d, "report.json") for d, _, f in os.walk(tmp_path) if "report.json" in f]
+    assert reports, "the interrupted demo still writes its report"
