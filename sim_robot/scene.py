@@ -56,7 +56,8 @@ Why the scene is built the way it is
 * **Background**: a very large light, untextured table plane (the "table") and a uniform
   light skybox; arm links light grey, wrist and palm mid grey. The black fingers thus contrast
   strongly with whatever is behind them in both stereo images. No shadows and no
-  multisampling (``shadowsize=0 offsamples=0``) keep a 640x480 render at a few ms.
+  multisampling (``shadowsize=0``, ``offsamples`` = ``SceneConfig.render_samples``, default
+  0) keep a 640x480 render at a few ms.
 * **Board**: one free body (plate on a stand, top surface at z = 0.22 m, just below the
   working space so both stereo cameras see it below the working-space image region). The
   holes are VISUAL ONLY: dark, 1 mm thin inset geoms (no collision) on the solid plate, and a
@@ -73,6 +74,7 @@ Why the scene is built the way it is
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 
 import mujoco
@@ -123,6 +125,61 @@ class CameraSpec:
         return self.sensor_w_m / self.width_px
 
 
+CAMERA_PROFILE_ENV = "VSERVO_CAMERA"
+"""Environment variable naming the stereo cameras' profile (see :data:`CAMERA_PROFILES`)."""
+
+CAMERA_PROFILES: dict[str, CameraSpec] = {
+    # The paper's set-up: a 2/3"-class 8.8 x 6.6 mm sensor at 640 x 480 (13.75 um pixels);
+    # with the 17 mm lens 1236 px focal length, 1.13 mm per pixel at the working-space
+    # centre, half field of view 14.5 x 11.0 deg.
+    "standard": CameraSpec(),
+    # Section 10's Table 3 zooms out to 11.25 mm and pans by up to 25 deg: the goal is then
+    # 25 deg off axis and the hand's start places up to ~8 deg beyond, more than the
+    # standard sensor's 21.4 deg half field of view at 11.25 mm. A 4/3"-class
+    # 17.6 x 13.2 mm sensor at 1280 x 960 keeps the 13.75 um pitch (same pixels per mm at
+    # every focal length) and doubles the field: 38.0 x 30.4 deg half angles at 11.25 mm.
+    "wide": CameraSpec(sensor_w_m=0.0176, sensor_h_m=0.0132, width_px=1280, height_px=960),
+}
+
+
+def camera_profile(name: str | None = None) -> CameraSpec:
+    """The stereo cameras of profile ``name`` (default: ``$VSERVO_CAMERA`` or standard).
+
+    Every simulated process (world, camera and arm drivers) builds ``SceneConfig()``, so
+    the variable, inherited from the launcher, gives the whole cell the same cameras.
+    """
+    key = (name if name is not None else os.environ.get(CAMERA_PROFILE_ENV, "")) or "standard"
+    if key not in CAMERA_PROFILES:
+        raise ValueError(
+            f"unknown camera profile {key!r} (${CAMERA_PROFILE_ENV}); "
+            f"valid: {', '.join(CAMERA_PROFILES)}"
+        )
+    return CAMERA_PROFILES[key]
+
+
+RENDER_SAMPLES_ENV = "VSERVO_RENDER_SAMPLES"
+"""Environment variable: multisamples per pixel of the offscreen renders (0 = none)."""
+
+
+def render_samples(value: str | None = None) -> int:
+    """Multisample anti-aliasing of the renders: ``$VSERVO_RENDER_SAMPLES`` or 0.
+
+    A sensor integrates light over each pixel; a point-sampled render does not, so an edge
+    nearly parallel to the pixel rows (the fingers' end) jumps from pixel to pixel and its
+    sub-pixel position is lost (errors up to +-0.5 px). 4 samples bring the hand-tip
+    error down about threefold at about twice the render time (measured in the README's
+    Section 10 part). Off by default for speed; the Section 10 benchmark turns it on.
+    """
+    raw = value if value is not None else os.environ.get(RENDER_SAMPLES_ENV, "")
+    try:
+        n = int(raw or 0)
+    except ValueError:
+        raise ValueError(f"${RENDER_SAMPLES_ENV} must be an integer, got {raw!r}") from None
+    if not 0 <= n <= 16:
+        raise ValueError(f"${RENDER_SAMPLES_ENV} must be in [0, 16], got {n}")
+    return n
+
+
 def _overhead_default() -> CameraSpec:
     # 12 mm lens on a 1/2" colour sensor: from 1.0 m above the table it covers
     # 0.53 m (image x = world -Y) x 0.40 m (image y = world -X) of the table.
@@ -133,7 +190,7 @@ def _overhead_default() -> CameraSpec:
 class SceneConfig:
     """Everything that defines the cell geometry; defaults reproduce the paper's set-up."""
 
-    stereo: CameraSpec = field(default_factory=CameraSpec)
+    stereo: CameraSpec = field(default_factory=camera_profile)
     overhead: CameraSpec = field(default_factory=_overhead_default)
     baseline_m: float = 0.30
     ws_centre_base_m: tuple[float, float, float] = (0.55, 0.0, 0.45)
@@ -148,6 +205,8 @@ class SceneConfig:
     objects_area_centre_m: tuple[float, float] = (0.50, 0.45)
     objects_area_size_m: tuple[float, float] = (0.30, 0.40)
     overhead_height_m: float = 1.0
+    render_samples: int = field(default_factory=render_samples)
+    """Multisamples per pixel (MSAA) of the offscreen renders; see :func:`render_samples`."""
 
 
 # --- derived geometry ---------------------------------------------------------------------
@@ -426,7 +485,7 @@ def build_scene_xml(cfg: SceneConfig) -> str:
   <statistic extent="2" center="0.8 0 0.4"/>
   <visual>
     <global offwidth="{off_w}" offheight="{off_h}"/>
-    <quality shadowsize="0" offsamples="0"/>
+    <quality shadowsize="0" offsamples="{cfg.render_samples}"/>
     <map znear="0.01" zfar="30"/>
     <headlight ambient="0.45 0.45 0.45" diffuse="0.30 0.30 0.30" specular="0 0 0"/>
   </visual>

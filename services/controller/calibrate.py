@@ -475,7 +475,8 @@ def _settle_here(ctx: JobContext, arm: ArmStepper) -> None:
 def job_servo_spot(ctx: JobContext, params: Params) -> tuple[str, Params]:
     """Section 10: servo the hand tip onto the light spot with the stacked Jacobian.
 
-    Parameters: ``calibration`` (file), ``s``, ``eta`` (px, on ``||Q* - Q||``), ``eta_mm``
+    Parameters: ``calibration`` (file), ``goal_each_cycle`` (Q* measured in every frame
+    rather than once at the start), ``s``, ``eta`` (px, on ``||Q* - Q||``), ``eta_mm``
     (> 0: also stop once ``||J^+ (Q* - Q)||``, the distance left by the Jacobian's account,
     is below it: status "stopped", a success), ``max_cycles``; ``fixed_cycles`` = N > 0
     runs exactly N cycles whatever the error (as the paper's Table 1: 11), which is then
@@ -492,6 +493,7 @@ def job_servo_spot(ctx: JobContext, params: Params) -> tuple[str, Params]:
     max_cycles = _int(params, "max_cycles", 30, 1, 500)
     fixed = _int(params, "fixed_cycles", 0, 0, 500)
     eta_m = _float(params, "eta_mm", 0.0, 0.0, 100.0) * 1e-3
+    goal_each_cycle = _bool(params, "goal_each_cycle", False)
     broyden, adaptive = servo_options(params, s)
     if fixed:
         eta, eta_m, max_cycles = 0.0, 0.0, fixed
@@ -503,6 +505,7 @@ def job_servo_spot(ctx: JobContext, params: Params) -> tuple[str, Params]:
         )
     arm = ArmStepper(ctx, "servo_spot")
     _settle_here(ctx, arm)
+    kinds = ("hand_tip", "light_spot") if goal_each_cycle else ("hand_tip",)
     f0 = arm.measure(("hand_tip", "light_spot"))
     q_star = np.concatenate([_spot(f0, 0), _spot(f0, 1)])
     task = stereo_point_task(
@@ -518,14 +521,28 @@ def job_servo_spot(ctx: JobContext, params: Params) -> tuple[str, Params]:
         adaptive_gain=adaptive,
     )
 
-    def measure(_cycle: int) -> Measurement:
-        f = arm.measure()
+    goal_now = q_star
+    goal_missed = 0
+
+    def measure(cycle: int) -> Measurement:
+        nonlocal goal_now, goal_missed
+        f = f0 if cycle == 0 else arm.measure(kinds)
         q = np.concatenate([_tip(f, 0, ctx.min_confidence), _tip(f, 1, ctx.min_confidence)])
         conf = min(
             (p.confidence for p in f.points if p.kind == "hand_tip"), default=float("nan")
         )
+        if goal_each_cycle and cycle > 0:
+            # Q* from the same frame as Q (Section 8: both in every stereo image): a spot
+            # partly hidden by the arm at the start then misleads one cycle, not the run.
+            # A spot not seen in this frame keeps the last one seen.
+            try:
+                goal_now = np.concatenate([_spot(f, 0), _spot(f, 1)])
+            except ServoError as exc:
+                goal_missed += 1
+                log.info("cycle %d: %s; keeping the last goal measurement", cycle, exc)
         return Measurement(
             q=q,
+            q_star=goal_now,
             stamps={"capture_ns": float(f.capture_ns), "done_ns": float(arm.done_ns)},
             confidence=conf,
         )
@@ -563,6 +580,8 @@ def job_servo_spot(ctx: JobContext, params: Params) -> tuple[str, Params]:
             "final_done_ns": arm.done_ns,
             "q_star": q_star.tolist(),
             "q_star_capture_ns": f0.capture_ns,
+            "goal_each_cycle": goal_each_cycle,
+            "goal_missed_cycles": goal_missed,
             "final_error_px": res.final_error,
             "head_moved": moved,
             "s": s,
