@@ -220,6 +220,22 @@ class Bus:
             zenoh.handlers.RingChannel(1) if latest_only else zenoh.handlers.FifoChannel(depth)
         )
         sub = self.session.declare_subscriber(key, handler)
+
+        def handle(sample: zenoh.Sample) -> None:
+            try:
+                msg = decode(sample.payload.to_bytes(), cls)
+            except ProtocolError as exc:
+                self.count(f"rx_bad:{key}")
+                log.warning("refused payload on %s (%s): %s", sample.key_expr, exc.field, exc)
+                return
+            self.count(f"rx:{key}")
+            on_msg(msg)
+
+        self._drain(sub, key, handle)
+
+    def _drain(self, sub: Any, key: str, handle: Callable[[zenoh.Sample], None]) -> None:
+        """Feed every sample of ``sub`` to ``handle`` on a thread of ours, until the session
+        closes; an exception in ``handle`` is logged and counted, and the loop goes on."""
         self._keep.append(sub)
 
         def loop() -> None:
@@ -229,14 +245,7 @@ class Bus:
                 except zenoh.ZError:
                     return  # session closed
                 try:
-                    msg = decode(sample.payload.to_bytes(), cls)
-                except ProtocolError as exc:
-                    self.count(f"rx_bad:{key}")
-                    log.warning("refused payload on %s (%s): %s", sample.key_expr, exc.field, exc)
-                    continue
-                self.count(f"rx:{key}")
-                try:
-                    on_msg(msg)
+                    handle(sample)
                 except Exception:
                     self.count(f"handler_error:{key}")
                     log.exception("handler for %s failed", key)
@@ -385,21 +394,8 @@ class Bus:
         """Call ``on_change(token_key, alive)`` when a matching liveliness token appears or
         disappears (a process that dies loses its token at once: its session closes)."""
         sub = self.session.liveliness().declare_subscriber(key, zenoh.handlers.FifoChannel(256))
-        self._keep.append(sub)
-
-        def loop() -> None:
-            while True:
-                try:
-                    sample = sub.recv()
-                except zenoh.ZError:
-                    return
-                try:
-                    on_change(str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT)
-                except Exception:
-                    self.count(f"handler_error:{key}")
-                    log.exception("liveliness handler for %s failed", key)
-
-        self._spawn(loop, f"liveliness:{key}")
+        self._drain(sub, key, lambda s: on_change(str(s.key_expr),
+                                                  s.kind == zenoh.SampleKind.PUT))
 
     def alive(self, key: str, timeout_s: float = 1.0) -> list[str]:
         """Keys of the liveliness tokens matching ``key`` that are alive now."""

@@ -18,11 +18,13 @@ import time
 from collections.abc import Callable, Sequence
 from typing import ClassVar
 
+import msgspec
+
 from protocol.bus import ENV_CELL, Bus, BusConfig
 from protocol.keys import CellKeys
 from protocol.messages import Health, Ping
 from vservo import __version__
-from vservo.errors import VservoError
+from vservo.errors import DriverError, VservoError
 
 log = logging.getLogger("vservo")
 
@@ -71,6 +73,24 @@ class Service:
         self.status: str = "ok"
         self.message = ""
         self.driver_name = getattr(args, "driver", "")
+        self.stopping = threading.Event()
+
+    def stream_state(self, key: str, hz: float, make: Callable[[], msgspec.Struct]) -> None:
+        """Publish ``make()`` on ``key`` at ``hz`` (state QoS) on a thread of its own; a
+        :class:`DriverError` from ``make`` marks the service degraded with its reason."""
+        pub = self.bus.publisher(key, "state")
+
+        def loop() -> None:
+            while not self.stopping.wait(1.0 / hz):
+                try:
+                    msg = make()
+                except DriverError as exc:
+                    self.status, self.message = "degraded", str(exc)
+                    continue
+                self.status, self.message = "ok", ""
+                pub.put(msg)
+
+        threading.Thread(target=loop, name=f"stream:{key}", daemon=True).start()
 
     def setup(self) -> None:
         """Declare subscriptions, queryables, publishers; load drivers."""
@@ -113,6 +133,7 @@ class Service:
                 self.tick()
                 health_pub.put(self.health())
         finally:
+            self.stopping.set()
             try:
                 self.teardown()
             finally:

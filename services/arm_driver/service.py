@@ -55,7 +55,6 @@ class ArmService(Service):
         self.busy = threading.Lock()
         self.cancel = threading.Event()
         self.driver: ArmDriver | None = None
-        self._stop_state = threading.Event()
         self._lease_lock = threading.Lock()
         self._lease: tuple[int, float, float, str] | None = None
         """(command id, lease s, last keepalive monotonic s, sender) of the running motion."""
@@ -71,24 +70,15 @@ class ArmService(Service):
         self.bus.subscribe(self.keys.arm_stop, ArmCommand, self.on_stop_topic)
         self.bus.subscribe(self.keys.arm_keepalive, Keepalive, self.on_keepalive, depth=256)
         self.bus.watch_liveliness(self.keys.alive_any, self.on_liveliness)
-        self.state_pub = self.bus.publisher(self.keys.arm_state, "state")
-        threading.Thread(target=self._stream, name="arm-state", daemon=True).start()
+        self.stream_state(self.keys.arm_state, self.cfg.state_hz, lambda: ArmStateMsg(
+            header=self.bus.header(stage="arm_state"), state=self._driver().state()))
         threading.Thread(target=self._watchdog, name="arm-watchdog", daemon=True).start()
 
-    def _stream(self) -> None:
-        period = 1.0 / self.cfg.state_hz
-        while not self._stop_state.wait(period):
-            assert self.driver is not None
-            try:
-                st = self.driver.state()
-            except DriverError as exc:
-                self.status, self.message = "degraded", str(exc)
-                continue
-            self.status, self.message = "ok", ""
-            self.state_pub.put(ArmStateMsg(header=self.bus.header(stage="arm_state"), state=st))
+    def _driver(self) -> ArmDriver:
+        assert self.driver is not None
+        return self.driver
 
     def teardown(self) -> None:
-        self._stop_state.set()
         if self.driver is not None:
             self.driver.close()
 
@@ -121,7 +111,7 @@ class ArmService(Service):
 
     def _watchdog(self) -> None:
         # Checks 5 times per shortest lease: a dead sender halts the arm within ~1.2 leases.
-        while not self._stop_state.wait(0.01):
+        while not self.stopping.wait(0.01):
             with self._lease_lock:
                 lease = self._lease
             if lease is None:

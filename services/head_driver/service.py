@@ -29,31 +29,22 @@ class HeadService(Service):
         self.cfg = HeadConfig.from_args(args)
         self.driver: HeadDriver | None = None
         self.busy = threading.Lock()
-        self._stop_state = threading.Event()
 
     def setup(self) -> None:
         self.driver = load_driver(
             HEAD_DRIVERS, "head", self.cfg.driver, HeadDriver, DriverContext(self.bus, {})
         )
         self.bus.serve(self.keys.head_command, HeadCommand, self.on_command, workers=2)
-        self.state_pub = self.bus.publisher(self.keys.head_state, "state")
-        threading.Thread(target=self._stream, name="head-state", daemon=True).start()
+        self.stream_state(self.keys.head_state, self.cfg.state_hz, lambda: HeadStateMsg(
+            header=self.bus.header(stage="head_state"), state=self._driver().state()))
+
+    def _driver(self) -> HeadDriver:
+        assert self.driver is not None
+        return self.driver
 
     def teardown(self) -> None:
-        self._stop_state.set()
         if self.driver is not None:
             self.driver.close()
-
-    def _stream(self) -> None:
-        while not self._stop_state.wait(1.0 / self.cfg.state_hz):
-            assert self.driver is not None
-            try:
-                st = self.driver.state()
-            except DriverError as exc:
-                self.status, self.message = "degraded", str(exc)
-                continue
-            self.status, self.message = "ok", ""
-            self.state_pub.put(HeadStateMsg(header=self.bus.header(stage="head_state"), state=st))
 
     def _check(
         self, axis: str, values: tuple[float, ...], limits: dict[str, tuple[float, float]]
