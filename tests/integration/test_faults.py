@@ -238,3 +238,45 @@ def test_latency_bench_reports_a_slowed_stage_over_budget(tmp_path) -> None:
     rows = {r.stage: r for r in check(samples, get_budget("paper"))}
     assert rows["feature_extraction"].within is False, rows["feature_extraction"]
     assert rows["feature_extraction"].p50 >= 60.0
+
+
+def test_killing_any_other_service_during_a_servo_task(fresh: CellHandle, tmp_path) -> None:
+    """image_server, features, head_driver killed mid-task: the task ends with a clear error
+    (or completes), the arm is left at rest, and the launcher brings the service back."""
+    from vservo.experiments import Lab
+
+    h = fresh
+    cal = str(tmp_path / "cal.json")
+    assert h.client.job("calibrate", {"samples": 8, "output": cal, "axes": False}).ok
+    lab = Lab(h.launcher.endpoint, h.launcher.cell, str(tmp_path))
+    status = m.ServoStatus
+    try:
+        for victim in ("features", "image_server", "head_driver"):
+            lab.light_spot(None)
+            h.client.move_to(np.array(WORKING_SPACE.centre_base_m) + [0.06, -0.12, 0.05])
+            lab.light_spot(np.array(WORKING_SPACE.centre_base_m))
+            seen = threading.Event()
+            h.bus.subscribe(h.keys.servo_status, status,
+                            lambda s: seen.set() if s.task == "servo_spot" else None)
+            box: dict[str, object] = {}
+            t = threading.Thread(target=lambda: box.setdefault("r", _try(
+                h.client.job, "servo_spot", {"calibration": cal, "max_cycles": 40})), daemon=True)
+            t.start()
+            assert seen.wait(30), "the servo task never started"
+            h.launcher.kill(victim)
+            t.join(60)
+            r = box["r"]
+            if isinstance(r, m.JobReply) and not r.ok:
+                assert r.message and ("servo" in r.message or "measure" in r.message
+                                      or "image server" in r.message), r.message
+            time.sleep(0.5)
+            assert not h.client.arm_state().moving
+            _wait_alive(h, {victim}, 20.0)
+            time.sleep(1.0)
+            assert any(e.name == victim and e.restarted for e in h.launcher.events)
+    finally:
+        lab.light_spot(None)
+        lab.close()
+    # Everything works again after the restarts.
+    assert h.client.measure().get("hand_tip", 0) is not None
+    assert h.client.head_state().focal_length_m[0] > 0
