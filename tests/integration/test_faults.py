@@ -249,18 +249,21 @@ def test_killing_any_other_service_during_a_servo_task(fresh: CellHandle, tmp_pa
     cal = str(tmp_path / "cal.json")
     assert h.client.job("calibrate", {"samples": 8, "output": cal, "axes": False}).ok
     lab = Lab(h.launcher.endpoint, h.launcher.cell, str(tmp_path))
-    status = m.ServoStatus
+    seen = threading.Event()
+    h.bus.subscribe(h.keys.servo_status, m.ServoStatus,
+                    lambda s: seen.set() if s.task == "servo_spot" else None)
     try:
         for victim in ("features", "image_server", "head_driver"):
             lab.light_spot(None)
             h.client.move_to(np.array(WORKING_SPACE.centre_base_m) + [0.06, -0.12, 0.05])
             lab.light_spot(np.array(WORKING_SPACE.centre_base_m))
-            seen = threading.Event()
-            h.bus.subscribe(h.keys.servo_status, status,
-                            lambda s: seen.set() if s.task == "servo_spot" else None)
+            seen.clear()
             box: dict[str, object] = {}
-            t = threading.Thread(target=lambda: box.setdefault("r", _try(
-                h.client.job, "servo_spot", {"calibration": cal, "max_cycles": 40})), daemon=True)
+
+            def run(box: dict[str, object] = box) -> None:
+                box["r"] = _try(h.client.job, "servo_spot", {"calibration": cal, "max_cycles": 40})
+
+            t = threading.Thread(target=run, daemon=True)
             t.start()
             assert seen.wait(30), "the servo task never started"
             h.launcher.kill(victim)
