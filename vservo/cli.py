@@ -397,7 +397,7 @@ def _section10(
         render_samples=render_samples,
     )
     try:
-        s10.validate(rows, cfg)
+        s10.preflight(rows, cfg)
     except s10.Section10Error as exc:
         console.print(f"[red]refused before anything moved:[/] {exc}")
         raise typer.Exit(2) from None
@@ -415,7 +415,7 @@ def _section10(
 
 @experiment_app.command("table1")
 def experiment_table1(
-    trials: Trials = 6,
+    trials: Trials = 8,
     seed: Seed = 1,
     samples: Annotated[str, typer.Option(help="comma-separated sample counts")] = "225,45,8",
     s: Annotated[float, typer.Option(help="servo factor")] = 0.5,
@@ -448,7 +448,7 @@ def experiment_table1(
 
 @experiment_app.command("table2")
 def experiment_table2(
-    trials: Trials = 6,
+    trials: Trials = 8,
     seed: Seed = 1,
     factors: Annotated[str, typer.Option(help="comma-separated servo factors s")] = "0.5,0.7,1.0",
     samples: Annotated[int, typer.Option(help="calibration samples: 8, 45, 225")] = 45,
@@ -486,7 +486,7 @@ def experiment_table2(
 
 @experiment_app.command("table3")
 def experiment_table3(
-    trials: Trials = 4,
+    trials: Trials = 6,
     seed: Seed = 1,
     s: Annotated[float, typer.Option(help="servo factor")] = 0.5,
     samples: Annotated[int, typer.Option(help="calibration samples: 8, 45, 225")] = 45,

@@ -93,6 +93,8 @@ VIEW_MARGIN_PX = 12.0
 """The goal and the hand's fingers must project at least this far inside both images."""
 OVERSTEER_NOISE_MM = 0.3
 """World-error changes below this are noise (detection jitter, arm settling), not steering."""
+OVERSTEER_COUPLING = 0.1
+"""... and so are changes along one coordinate below this fraction of the error's norm."""
 
 
 class Section10Error(ConfigError):
@@ -614,19 +616,29 @@ def _failed_trial(start: np.ndarray, cause: str, t0: float) -> dict[str, Any]:
     }
 
 
-def steering(errors: np.ndarray, noise_mm: float = OVERSTEER_NOISE_MM) -> tuple[bool, bool]:
+def steering(
+    errors: np.ndarray,
+    noise_mm: float = OVERSTEER_NOISE_MM,
+    coupling: float = OVERSTEER_COUPLING,
+) -> tuple[bool, bool]:
     """(overshoot, growth) of a (k, 3) world-error series, each coordinate separately.
 
-    Overshoot: the error along a coordinate changes sign between consecutive cycles with
-    both magnitudes above ``noise_mm`` (the hand passed the goal). Growth: it grows by more
-    than ``noise_mm`` from one cycle to the next. Oversteering is either of them.
+    Between consecutive cycles k, k+1 a coordinate *overshoots* when its error changes sign
+    with both magnitudes above the floor (the hand passed the goal along it), and *grows*
+    when its error grows by more than the floor. The floor is ``max(noise_mm, coupling x
+    ||e_k||)``: near the goal, detection jitter moves the hand by a few tenths of a mm;
+    far from it, a straight step in the images is not straight in the world, and a
+    coordinate that was nearly right moves by a few per cent of the whole error (the first
+    step from 190 mm away moves X by about 10 mm) without any steering past the goal.
+    Oversteering is either of them.
     """
     over = grow = False
     for a, b in itertools.pairwise(errors):
+        floor = max(noise_mm, coupling * float(np.linalg.norm(a)))
         for ea, eb in zip(a, b, strict=True):
-            if ea * eb < 0 and abs(ea) > noise_mm and abs(eb) > noise_mm:
+            if ea * eb < 0 and abs(ea) > floor and abs(eb) > floor:
                 over = True
-            if abs(eb) > abs(ea) + noise_mm:
+            if abs(eb) > abs(ea) + floor:
                 grow = True
     return over, grow
 
@@ -734,6 +746,22 @@ def summarize(trials: list[dict[str, Any]]) -> dict[str, Any]:
 # --------------------------------------------------------------------------- runner
 
 
+def preflight(
+    rows: Sequence[Row], cfg: BenchConfig
+) -> tuple[str, dict[str, ViewGeometry], np.ndarray, int]:
+    """Everything checked before anything moves: parameters, the cameras that keep the goal
+    in view under every disturbance, and start places with the hand in view.
+
+    Returns the camera profile, the geometry per disturbance, the start places and how
+    many random draws were refused because the hand would have been out of view.
+    """
+    validate(rows, cfg)
+    camera = pick_camera(rows, cfg.camera)
+    views = check_views(rows, camera)
+    starts, refused = start_places(cfg.trials, cfg.seed, list(views.values()))
+    return camera, views, starts, refused
+
+
 def run_rows(
     name: str,
     rows: Sequence[Row],
@@ -741,13 +769,12 @@ def run_rows(
     run_dir: str,
     console: Console | None = None,
     title: str = "",
+    lab: Lab | None = None,
 ) -> dict[str, Any]:
-    """Validate, start a cell, calibrate once per sample count, run every row's trials."""
+    """Validate, start a cell (or use ``lab``'s), calibrate once per sample count at the
+    nominal head, run every row's trials; everything refusable is refused first."""
     console = console or Console(stderr=True)
-    validate(rows, cfg)
-    camera = pick_camera(rows, cfg.camera)
-    views = check_views(rows, camera)
-    starts, refused = start_places(cfg.trials, cfg.seed, list(views.values()))
+    camera, views, starts, refused = preflight(rows, cfg)
     os.makedirs(run_dir, exist_ok=True)
     t_start = time.monotonic()
     result: dict[str, Any] = {
@@ -761,40 +788,72 @@ def run_rows(
             "goal_base_m": GOAL_BASE_M.tolist(),
             "min_start_distance_mm": MIN_START_DISTANCE_M * 1e3,
             "oversteer_noise_mm": OVERSTEER_NOISE_MM,
+            "oversteer_coupling": OVERSTEER_COUPLING,
             "start_draws_refused_for_view": refused,
         },
         "geometry": {k: v.summary() for k, v in views.items()},
         "start_places_base_m": starts.tolist(),
         "rows": [],
     }
-    service_args = {"image_server": ["--noise-sigma", str(cfg.noise_sigma)]}
-    launcher = CellLauncher(
-        run_dir,
-        time_scale=cfg.time_scale,
-        fps=0.0,
-        record=cfg.record,
-        extra_env={"VSERVO_CAMERA": camera, "VSERVO_RENDER_SAMPLES": str(cfg.render_samples)},
-        service_args=service_args,
-    )
-    with console.status(f"starting the cell ({camera} cameras) ..."):
-        launcher.start()
-    lb = Lab(launcher.endpoint, launcher.cell, run_dir)
-    try:
-        bench = Bench(lb, run_dir, console)
-        result["nominal_head"] = {k: getattr(bench.head0, k) for k in bench.head0.__struct_fields__}
-        for n in sorted({r.samples for r in rows}, reverse=True):
-            bench.calibrate(n)
-        result["calibrations"] = {str(k): v for k, v in bench.calibrations.items()}
-        for ri, row in enumerate(rows):
-            result["rows"].append(_run_row(bench, ri, row, cfg, starts, console))
-            _save(result, run_dir, name)  # partial results survive an interruption
-    finally:
-        lb.close()
-        launcher.stop()
+    if lab is not None:
+        _run_on(lab, name, rows, cfg, camera, starts, result, run_dir, console)
+    else:
+        launcher = CellLauncher(
+            run_dir,
+            time_scale=cfg.time_scale,
+            fps=0.0,  # no stream: every frame used is captured on request
+            record=cfg.record,
+            extra_env=cell_env(camera, cfg.render_samples),
+            service_args={"image_server": ["--noise-sigma", str(cfg.noise_sigma)]},
+        )
+        with console.status(f"starting the cell ({camera} cameras) ..."):
+            launcher.start()
+        lb = Lab(launcher.endpoint, launcher.cell, run_dir)
+        try:
+            _run_on(lb, name, rows, cfg, camera, starts, result, run_dir, console)
+        finally:
+            lb.close()
+            launcher.stop()
     result["finished"] = time.strftime("%FT%T%z")
     result["wall_s"] = round(time.monotonic() - t_start, 1)
     _save(result, run_dir, name)
     return result
+
+
+def cell_env(camera: str, render_samples: int) -> dict[str, str]:
+    """The environment that gives a launched cell these cameras and this anti-aliasing."""
+    return {"VSERVO_CAMERA": camera, "VSERVO_RENDER_SAMPLES": str(render_samples)}
+
+
+def _run_on(
+    lb: Lab,
+    name: str,
+    rows: Sequence[Row],
+    cfg: BenchConfig,
+    camera: str,
+    starts: np.ndarray,
+    result: dict[str, Any],
+    run_dir: str,
+    console: Console,
+) -> None:
+    from sim_robot.scene import camera_profile
+
+    spec = camera_profile(camera)
+    frame = lb.client.capture()
+    if (frame.left.width, frame.left.height) != (spec.width_px, spec.height_px):
+        raise Section10Error(
+            f"the cell's cameras give {frame.left.width} x {frame.left.height} images, the "
+            f"{camera!r} profile {spec.width_px} x {spec.height_px}: start the cell with "
+            f"VSERVO_CAMERA={camera}"
+        )
+    bench = Bench(lb, run_dir, console)
+    result["nominal_head"] = {k: getattr(bench.head0, k) for k in bench.head0.__struct_fields__}
+    for n in sorted({r.samples for r in rows}, reverse=True):
+        bench.calibrate(n)
+    result["calibrations"] = {str(k): v for k, v in bench.calibrations.items()}
+    for ri, row in enumerate(rows):
+        result["rows"].append(_run_row(bench, ri, row, cfg, starts, console))
+        _save(result, run_dir, name)  # partial results survive an interruption
 
 
 def _run_row(

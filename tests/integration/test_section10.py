@@ -1,0 +1,162 @@
+"""Section 10 as a benchmark (issue 5): a disturbed-head row converges, look-and-move does
+not, the controller's options work on the real processes, bad parameters move nothing."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+from rich.console import Console
+
+from tests.conftest import CellHandle, start_cell
+from vservo import section10 as s10
+from vservo.experiments import Lab
+
+pytestmark = pytest.mark.integration
+
+ROW5 = s10.Disturbance(10.0, 5.0, -5.75)
+"""The paper's fifth row of Table 3, the one it gives the look-and-move error for."""
+
+
+@pytest.fixture(scope="module")
+def wide_cell() -> Iterator[CellHandle]:
+    h = start_cell(
+        "s10wide",
+        time_scale=0.0,
+        fps=0.0,
+        record=False,
+        extra_env=s10.cell_env("wide", 4),
+    )
+    yield h
+    h.close()
+
+
+def _lab(h: CellHandle, run_dir: str) -> Lab:
+    return Lab(h.launcher.endpoint, h.launcher.cell, run_dir)
+
+
+def test_table3_row_converges_and_beats_look_and_move(wide_cell: CellHandle, tmp_path) -> None:
+    row = s10.Row(
+        key="row 5",
+        samples=8,  # the cheapest calibration: servoing should not need a good one
+        disturbance=ROW5,
+        spec=s10.ServoSpec(s=0.5, stop_mm=4.0, max_cycles=40),
+        paper={"look_and_move_mm": s10.PAPER_LOOK_AND_MOVE[4]},
+    )
+    cfg = s10.BenchConfig(trials=2, seed=3, camera="wide")
+    lb = _lab(wide_cell, str(tmp_path))
+    try:
+        res = s10.run_rows("table3", [row], cfg, str(tmp_path), Console(quiet=True), lab=lb)
+    finally:
+        lb.close()
+    r = res["rows"][0]
+    assert r["head"]["focal_length_m"][0] == pytest.approx(0.01125, abs=1e-6)
+    for name in ("paper", "online"):
+        sm = r["variants"][name]["summary"]
+        assert sm["successes"] == 2, (name, sm["failures"])
+        assert max(sm["error_mm"]["max"]) < 4.0
+        # servoed on to the controller's own stop: within a millimetre of the goal
+        assert max(sm["end_error_mm"]["max"]) <= 1.5, (name, sm["end_error_mm"])
+        # the arm's own report is the truth (the paper's "control unit")
+        assert sm["max_reported_vs_true_mm"] < 0.5
+    lm = r["look_and_move"]
+    assert lm["ok"], lm
+    lm_err = np.abs(lm["error_mm"])
+    # stale matrices put the goal ~150 mm off across the image and ~80 mm in height
+    assert lm_err[1] > 100.0 and lm_err[2] > 40.0, lm_err
+    assert lm_err.max() > 20 * max(r["variants"]["online"]["summary"]["end_error_mm"]["max"])
+    # the head went back to where it was calibrated
+    head = wide_cell.client.head_state()
+    assert head.pan_rad == pytest.approx(res["nominal_head"]["pan_rad"], abs=1e-3)
+    assert head.focal_length_m[0] == pytest.approx(0.017, abs=1e-5)
+    paths = s10.write_outputs(res, str(tmp_path))
+    assert all(os.path.getsize(p) > 0 for p in paths)
+    md = open(paths[1]).read()
+    assert "(3, 159, 91)" in md and "look-and-move" in md
+
+
+def test_fixed_cycles_and_options(wide_cell: CellHandle, tmp_path) -> None:
+    """Table 1's mode: exactly N cycles, with the online options; the job records each
+    cycle's arm-reported place, which the experiment maps to ground truth by its stamp."""
+    lb = _lab(wide_cell, str(tmp_path))
+    try:
+        bench = s10.Bench(lb, str(tmp_path), Console(quiet=True))
+        cal = bench.calibrate(8)["path"]
+        lb.light_spot(s10.GOAL_BASE_M)
+        start = s10.GOAL_BASE_M + np.array([0.04, -0.08, 0.05])
+        spec = s10.ServoSpec(s=0.5, fixed_cycles=4, max_cycles=4)
+        tr = bench.trial(cal, spec, s10.ONLINE, start, "fixed")
+        with open(tmp_path / "trials" / "fixed" / "servo_spot.json") as fh:
+            rec = json.load(fh)
+    finally:
+        lb.light_spot(None)
+        lb.close()
+    assert tr["success"], tr["cause"]
+    assert tr["stop_cycle"] == 4 and len(tr["cycles"]) == 5
+    assert rec["fixed_cycles"] == 4 and rec["broyden"] and rec["adaptive"]
+    gains = [c["gain"] for c in rec["cycles"][:4]]
+    assert gains[0] == pytest.approx(0.5, abs=0.05) and gains[-1] > gains[0]  # adaptive
+    assert any("broyden updated" in c["jacobian_note"] for c in rec["cycles"])
+    e = np.abs(tr["cycles"][-1]["error_mm"])
+    assert e.max() < 0.1 * np.linalg.norm(tr["cycles"][0]["error_mm"])
+    # the first cycle starts from the settled, freshly reported place (not a stale stream)
+    assert tr["cycles"][0]["reported_vs_true_mm"] < 0.5
+
+
+@pytest.mark.parametrize(
+    ("rows", "cfg", "match"),
+    [
+        (s10.table2_rows((-0.5,)), s10.BenchConfig(trials=2), "--s must be in"),
+        (s10.table2_rows((0.5,)), s10.BenchConfig(trials=0), "--trials must be at least 1"),
+        (
+            [s10.Row("x", 45, s10.Disturbance(0, 0, -12), s10.ServoSpec(stop_mm=4.0))],
+            s10.BenchConfig(trials=1),
+            "--focal-delta-mm must be in",
+        ),
+        (
+            [s10.Row("x", 7, s10.Disturbance(), s10.ServoSpec(stop_mm=4.0))],
+            s10.BenchConfig(trials=1),
+            "--samples must be 8, 45 or 225",
+        ),
+        (
+            # 25 deg of pan puts the goal outside the standard cameras' 14.5 deg half field
+            [s10.Row("x", 45, s10.Disturbance(25, 0, 0), s10.ServoSpec(stop_mm=4.0))],
+            s10.BenchConfig(trials=1, camera="standard"),
+            "outside the 640 x 480 images",
+        ),
+    ],
+)
+def test_bad_parameters_are_refused_before_anything_moves(
+    rows: list[s10.Row], cfg: s10.BenchConfig, match: str, tmp_path, monkeypatch
+) -> None:
+    def no_cell(*_a: object, **_k: object) -> None:
+        raise AssertionError("a cell was started for refused parameters")
+
+    monkeypatch.setattr(s10, "CellLauncher", no_cell)
+    with pytest.raises(s10.Section10Error, match=match):
+        s10.run_rows("t", rows, cfg, str(tmp_path), Console(quiet=True))
+    assert not os.path.exists(tmp_path / "t.json")
+
+
+def test_cli_refuses_bad_parameters(tmp_path) -> None:
+    vservo = os.path.join(os.path.dirname(sys.executable), "vservo")
+    for args, match in (
+        (["servo", "--s", "-1"], "--s must be in"),
+        (["table3", "--trials", "0"], "--trials must be at least 1"),
+        (["servo", "--pan-deg", "25", "--camera", "standard"], "goal"),
+    ):
+        p = subprocess.run(
+            [vservo, "experiment", *args, "--runs", str(tmp_path)],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+        assert p.returncode == 2, (args, p.stdout, p.stderr)
+        out = " ".join((p.stdout + p.stderr).split())
+        assert "refused before anything moved" in out and match in out, out
+    assert not any(n.endswith(".log") for _, _, fs in os.walk(tmp_path) for n in fs)
