@@ -18,9 +18,10 @@ It prints per cell the servo cycle's p50/p99 (and each stage's, from the control
   hold the paper budget (``deploy/budgets.toml``, profile ``paper``) at p99, by two
   criteria: the whole servo cycle within 0.5 s, and the cycle without its motion within
   the 0.2 s the budget leaves beside the motion's 0.3 s (perception, transport,
-  computation, command: the part the load decides). A configuration dominated by one
-  that fails the second criterion is skipped. A failed job or move (a watchdog halting
-  the arm, say) or an exited process fails a configuration whatever its times.
+  computation, command: the part the load decides). Every configuration runs (what
+  would overrun the time budget is skipped). A failed job or move (a watchdog halting
+  the arm, say) or an exited process fails a configuration whatever its times. The CPU
+  taken by processes outside the run is reported beside each configuration.
 * ``--soak``: one configuration for ``--duration-s`` (600 by default), RSS sampled every
   ``--sample-s``; per process the RSS slope (MB per minute, least squares after a warm-up)
   and the maximum, to show that no message queue grows without bound.
@@ -998,25 +999,19 @@ def run_sweep(
 ) -> None:
     """N in SWEEP_CELLS x F in SWEEP_FPS, cheap first, within ``time_budget_s``.
 
-    A configuration dominated (N and F both at least as large) by one that failed even
-    without the motion is skipped: more cells and more frames cannot make it faster.
+    Every configuration runs, even above one that fails: the table is the measurement
+    (how the times grow with N and F), the verdict only reads it. What would not finish
+    within the time budget is skipped and marked so.
     """
     t0 = time.monotonic()
     results: list[dict[str, Any]] = []
-    failing: list[tuple[int, float]] = []
     for n in SWEEP_CELLS:
         for f in SWEEP_FPS:
             label = f"[N={n} F={f:g}]"
             cfg = LoadConfig(n, viewers, f, dur, smp)
-            dom = next(((a, b) for a, b in failing if a <= n and b <= f), None)
             # A configuration's wall time: start-up, calibration, load, stop.
-            late = time.monotonic() - t0 + dur + 40.0 * n > time_budget_s
-            if dom is not None or late:
-                why = (
-                    f"skipped: N={dom[0]} F={dom[1]:g} already fails"
-                    if dom
-                    else "skipped: sweep time budget"
-                )
+            if time.monotonic() - t0 + dur + 40.0 * n > time_budget_s:
+                why = "skipped: sweep time budget"
                 results.append(
                     {
                         "config": cfg.__dict__,
@@ -1032,10 +1027,6 @@ def run_sweep(
                 plot_series(res, os.path.join(sub, "cpu_mem.png"))
             v = res["verdict"]
             console.print(f"{label} {v['why']} ({res['wall_s']:.0f} s)")
-            # Only a measured failure dominates: a start-up or calibration failure says
-            # nothing about larger loads.
-            if res.get("ok") and not v["holds_without_motion"]:
-                failing.append((n, f))
             results.append(res)
     summary = sweep_summary(results, budget)
     print_sweep(results, summary)
