@@ -19,11 +19,13 @@ from __future__ import annotations
 
 import argparse
 import logging
+import queue
 import signal
 import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -105,6 +107,7 @@ class World:
         f = self.ph.cfg.stereo.focal_length_m
         self.optics = Trajectory(np.array([f, f, 1.4, 1.4]), np.array([f, f, 1.4, 1.4]), t, 0.0, 0)
         self.wake = threading.Event()
+        self.inbox: queue.SimpleQueue[tuple[str, Any]] = queue.SimpleQueue()
         self.pub_joints = bus.publisher(self.keys.sim_joints, "state")
         self.pub_scene = bus.publisher(self.keys.sim_scene, "state")
         self.pub_truth = bus.publisher(self.keys.truth, "state")
@@ -129,37 +132,41 @@ class World:
     # -------------------------------------------------------------- intake
 
     def on_actuate(self, msg: SimActuate) -> None:
-        with self.lock:
-            t = float(self.ph.data.time)
-            if msg.arm is not None:
-                # A leased goal: the robot controller's own watchdog halts it when the
-                # driver's keepalives stop (driver killed, link cut).
-                self._arm_lease_s = msg.arm.lease_ms * 1e-3
-                self._arm_keepalive = time.monotonic()
-                self.arm = Trajectory(
-                    self.arm.at(t), np.array(msg.arm.q_rad), t, msg.arm.duration_s, msg.arm.goal_id
-                )
-            if msg.gripper is not None:
-                self.grip = Trajectory(
-                    self.grip.at(t),
-                    np.array([msg.gripper.width_m]),
-                    t,
-                    msg.gripper.duration_s,
-                    msg.gripper.goal_id,
-                )
-            if msg.head is not None:
-                h = msg.head
-                self.head = Trajectory(
-                    self.head.at(t), np.array(h.q_rad), t, h.duration_s, h.goal_id
-                )
-                self.optics = Trajectory(
-                    self.optics.at(t),
-                    np.array([*h.focal_length_m, *h.focus_distance_m]),
-                    t,
-                    h.duration_s,
-                    h.goal_id,
-                )
+        # Queued, not applied here: the stepping loop holds the lock most of the time on a
+        # loaded machine, and a halt must not wait for it (the loop drains each 5 ms chunk).
+        self.inbox.put(("actuate", msg))
         self.wake.set()
+
+    def _apply_actuate(self, msg: SimActuate) -> None:
+        t = float(self.ph.data.time)
+        if msg.arm is not None:
+            # A leased goal: the robot controller's own watchdog halts it when the
+            # driver's keepalives stop (driver killed, link cut).
+            self._arm_lease_s = msg.arm.lease_ms * 1e-3
+            self._arm_keepalive = time.monotonic()
+            self.arm = Trajectory(
+                self.arm.at(t), np.array(msg.arm.q_rad), t, msg.arm.duration_s, msg.arm.goal_id
+            )
+        if msg.gripper is not None:
+            self.grip = Trajectory(
+                self.grip.at(t),
+                np.array([msg.gripper.width_m]),
+                t,
+                msg.gripper.duration_s,
+                msg.gripper.goal_id,
+            )
+        if msg.head is not None:
+            h = msg.head
+            self.head = Trajectory(
+                self.head.at(t), np.array(h.q_rad), t, h.duration_s, h.goal_id
+            )
+            self.optics = Trajectory(
+                self.optics.at(t),
+                np.array([*h.focal_length_m, *h.focus_distance_m]),
+                t,
+                h.duration_s,
+                h.goal_id,
+            )
 
     def on_keepalive(self, msg: Keepalive) -> None:
         # No lock: the stepping loop holds it most of the time when the machine is loaded,
@@ -188,21 +195,23 @@ class World:
                       f"no keepalive from the arm driver for {silent * 1e3:.0f} ms")
 
     def on_control(self, msg: SimControl) -> None:
-        with self.lock:
-            if msg.reset_home:
-                self.ph.reset_home()
-                t = float(self.ph.data.time)
-                q = self.ph.arm_q()
-                self.arm = Trajectory(q, q, t, 0.0, self.arm.goal_id)
-                head = np.array(self.ph.head_q())
-                self.head = Trajectory(head, head, t, 0.0, self.head.goal_id)
-            if msg.hide_light_spot:
-                self._light = None
-                self.ph.set_light_spot(None)
-            elif msg.light_spot_base_m is not None:
-                self._light = np.array(msg.light_spot_base_m)
-                self.ph.set_light_spot(self._light)
+        self.inbox.put(("control", msg))
         self.wake.set()
+
+    def _apply_control(self, msg: SimControl) -> None:
+        if msg.reset_home:
+            self.ph.reset_home()
+            t = float(self.ph.data.time)
+            q = self.ph.arm_q()
+            self.arm = Trajectory(q, q, t, 0.0, self.arm.goal_id)
+            head = np.array(self.ph.head_q())
+            self.head = Trajectory(head, head, t, 0.0, self.head.goal_id)
+        if msg.hide_light_spot:
+            self._light = None
+            self.ph.set_light_spot(None)
+        elif msg.light_spot_base_m is not None:
+            self._light = np.array(msg.light_spot_base_m)
+            self.ph.set_light_spot(self._light)
 
     # -------------------------------------------------------------- loop
 
@@ -304,6 +313,12 @@ class World:
         was_moving = False
         while not stop.is_set():
             with self.lock:
+                while not self.inbox.empty():
+                    kind, msg = self.inbox.get_nowait()
+                    if kind == "actuate":
+                        self._apply_actuate(msg)
+                    else:
+                        self._apply_control(msg)
                 t = float(self.ph.data.time)
                 self._watchdog(t)
                 self._apply(t)

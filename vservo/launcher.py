@@ -262,7 +262,10 @@ class CellLauncher:
             except subprocess.TimeoutExpired:
                 log.warning("%s did not stop in time: killing it", name)
                 p.kill()
-                p.wait(timeout=2.0)
+                try:
+                    p.wait(timeout=10.0)  # SIGKILL cannot be refused; a loaded host is slow
+                except subprocess.TimeoutExpired:
+                    log.error("%s (pid %d) survived SIGKILL for 10 s", name, p.pid)
 
     def _terminate(self, name: str, timeout_s: float) -> None:
         p = self.procs[name]
@@ -272,7 +275,8 @@ class CellLauncher:
                 p.wait(timeout=timeout_s)
             except subprocess.TimeoutExpired:
                 p.kill()
-                p.wait(timeout=2.0)
+                with contextlib.suppress(subprocess.TimeoutExpired):
+                    p.wait(timeout=10.0)
 
     def __enter__(self) -> CellLauncher:
         return self
