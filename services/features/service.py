@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import logging
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -18,6 +19,7 @@ from protocol.bus import Refusal, RemoteError, RequestTimeout
 from protocol.messages import (
     CaptureRequest,
     Features,
+    Image,
     MeasureRequest,
     PointFeature,
     Stamp,
@@ -42,6 +44,7 @@ class FeaturesService(Service):
         super().__init__(args)
         self.cfg = FeaturesConfig.from_args(args)
         self.tip = HandTipDetector()
+        self.pool = ThreadPoolExecutor(max_workers=2, thread_name_prefix="camera")
         self._last_seq: int | None = None
 
     def setup(self) -> None:
@@ -52,40 +55,40 @@ class FeaturesService(Service):
             )
         self.bus.serve(self.keys.features_measure, MeasureRequest, self.on_measure, workers=2)
 
-    def measure(self, frame: StereoFrame, kinds: tuple[str, ...] | list[str]) -> Features:
-        trace = [*frame.header.trace, Stamp(stage="features_rx", stamp_ns=time.time_ns())]
+    def _camera(self, cam: int, image: Image, kinds: tuple[str, ...] | list[str]
+                ) -> tuple[list[PointFeature], dict[str, float]]:
+        """Everything measured in one camera's image."""
+        img = image.to_array()
+        if img.ndim != 2:
+            self.bus.count("not_monochrome")
+            img = np.asarray(img[..., 0])
         points: list[PointFeature] = []
         scalars: dict[str, float] = {}
+        tip: PointResult | None = None
+        for kind in kinds:
+            if kind == "sharpness":
+                continue
+            r = self.tip.detect(img) if kind == "hand_tip" else detect_light_spot(img)
+            if kind == "hand_tip":
+                tip = r
+            points.append(PointFeature(kind=kind, camera=cam, found=r.found, x_px=r.x_px,
+                                       y_px=r.y_px, confidence=r.confidence,
+                                       reason=r.reason[:4000]))
+            self.bus.count(f"{kind}_{'found' if r.found else 'missed'}")
+        if "sharpness" in kinds and tip is not None and tip.found:
+            scalars[f"sharpness_{cam}"] = tip.sharpness
+        return points, scalars
+
+    def measure(self, frame: StereoFrame, kinds: tuple[str, ...] | list[str]) -> Features:
+        trace = [*frame.header.trace, Stamp(stage="features_rx", stamp_ns=time.time_ns())]
         if self.cfg.inject_delay_ms > 0:
             time.sleep(self.cfg.inject_delay_ms * 1e-3)
-        for cam, image in enumerate((frame.left, frame.right)):
-            img = image.to_array()
-            if img.ndim != 2:
-                self.bus.count("not_monochrome")
-                img = np.asarray(img[..., 0])
-            tip: PointResult | None = None
-            for kind in kinds:
-                if kind == "sharpness":
-                    continue
-                r: PointResult = (
-                    self.tip.detect(img) if kind == "hand_tip" else detect_light_spot(img)
-                )
-                if kind == "hand_tip":
-                    tip = r
-                points.append(
-                    PointFeature(
-                        kind=kind,
-                        camera=cam,
-                        found=r.found,
-                        x_px=r.x_px,
-                        y_px=r.y_px,
-                        confidence=r.confidence,
-                        reason=r.reason[:4000],
-                    )
-                )
-                self.bus.count(f"{kind}_{'found' if r.found else 'missed'}")
-            if "sharpness" in kinds and tip is not None and tip.found:
-                scalars[f"sharpness_{cam}"] = tip.sharpness
+        # Both images at once: OpenCV releases the GIL, so the two cameras use two cores.
+        right = self.pool.submit(self._camera, 1, frame.right, kinds)
+        points, scalars = self._camera(0, frame.left, kinds)
+        p1, s1 = right.result()
+        points += p1
+        scalars.update(s1)
         return Features(
             header=self.bus.header(stamp_ns=frame.header.stamp_ns, trace=trace, stage="features"),
             frame_seq=frame.frame_seq,
