@@ -453,7 +453,7 @@ def experiment_table2(
     factors: Annotated[str, typer.Option(help="comma-separated servo factors s")] = "0.5,0.7,1.0",
     samples: Annotated[int, typer.Option(help="calibration samples: 8, 45, 225")] = 45,
     stop_mm: Annotated[float, typer.Option(help="stop: error under this, each coordinate")] = 2.0,
-    eta: Annotated[float, typer.Option(help="the controller's own stop, px")] = 0.3,
+    eta: Annotated[float, typer.Option(help="the controller's own stop, px")] = 0.1,
     eta_mm: Annotated[
         float, typer.Option(help="... or when its Jacobian says less than this is left, mm")
     ] = 0.15,
@@ -491,7 +491,7 @@ def experiment_table3(
     s: Annotated[float, typer.Option(help="servo factor")] = 0.5,
     samples: Annotated[int, typer.Option(help="calibration samples: 8, 45, 225")] = 45,
     stop_mm: Annotated[float, typer.Option(help="stop: error under this, each coordinate")] = 4.0,
-    eta: Annotated[float, typer.Option(help="the controller's own stop, px")] = 0.3,
+    eta: Annotated[float, typer.Option(help="the controller's own stop, px")] = 0.1,
     eta_mm: Annotated[
         float, typer.Option(help="... or when its Jacobian says less than this is left, mm")
     ] = 0.15,
@@ -525,7 +525,7 @@ def experiment_servo(
     samples: Annotated[int, typer.Option(help="calibration samples: 8, 45, 225")] = 45,
     trials: Trials = 10,
     seed: Seed = 1,
-    eta: Annotated[float, typer.Option(help="the controller's own stop, px")] = 0.3,
+    eta: Annotated[float, typer.Option(help="the controller's own stop, px")] = 0.1,
     eta_mm: Annotated[
         float, typer.Option(help="... or when its Jacobian says less than this is left, mm")
     ] = 0.15,
@@ -533,7 +533,10 @@ def experiment_servo(
     fixed_cycles: Annotated[int, typer.Option(help="> 0: exactly this many cycles")] = 0,
     stop_mm: Annotated[float, typer.Option(help="stop: error under this, each coordinate")] = 4.0,
     broyden: Annotated[bool, typer.Option(help="online Jacobian update (Broyden)")] = False,
-    adaptive: Annotated[bool, typer.Option(help="adaptive servo factor (ViSP)")] = False,
+    adaptive: Annotated[bool, typer.Option(help="adaptive servo factor")] = False,
+    adaptive_law: Annotated[
+        str, typer.Option(help="approach: 0.9 far from the goal, s near it; visp: inverse")
+    ] = "approach",
     camera: Camera = "auto",
     noise_sigma: Noise = 0.5,
     time_scale: TimeScale = 0.0,
@@ -546,7 +549,9 @@ def experiment_servo(
     from vservo import section10 as s10
 
     d = s10.Disturbance(pan_deg, tilt_deg, focal_delta_mm)
-    variant = s10.Variant("custom", broyden, adaptive)
+    if adaptive_law not in ("approach", "visp"):
+        raise typer.BadParameter("--adaptive-law must be approach or visp")
+    variant = s10.Variant("custom", broyden, adaptive, adaptive_law)
     row = s10.Row(
         key=f"{d.label()}, s = {s:g}, {samples} samples",
         samples=samples,

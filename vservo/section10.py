@@ -134,12 +134,17 @@ class Variant:
     name: str
     broyden: bool
     adaptive: bool
+    adaptive_law: str = "approach"
+    """``approach``: large servo factor far from the goal, small near it; ``visp``: ViSP's
+    law, the other way round (see services/controller/calibrate.py servo_options)."""
 
     @property
     def label(self) -> str:
         if not (self.broyden or self.adaptive):
             return "P-control (paper)"
-        parts = (["Broyden"] if self.broyden else []) + (["adaptive s"] if self.adaptive else [])
+        parts = (["Broyden"] if self.broyden else []) + (
+            [f"adaptive s ({self.adaptive_law})"] if self.adaptive else []
+        )
         return " + ".join(parts)
 
 
@@ -157,10 +162,12 @@ class ServoSpec:
     """The servo of one row: the controller's parameters and the experiment's stop."""
 
     s: float = 0.5
-    eta: float = 0.3
+    eta: float = 0.1
     """The controller's own stop, px on ||Q* - Q|| (both images) ..."""
     eta_mm: float = 0.15
-    """... or on ||J^+ (Q* - Q)||, the distance its Jacobian says is left (mm)."""
+    """... or on ||J^+ (Q* - Q)||, the distance its Jacobian says is left (mm) ..."""
+    stall_ratio: float = 0.8
+    """... once ||Q* - Q|| has also stopped falling (> this times the previous cycle's)."""
     max_cycles: int = 40
     fixed_cycles: int = 0
     """> 0: exactly this many cycles (Table 1's 11); the error after the last is final."""
@@ -177,9 +184,11 @@ class ServoSpec:
             "s": self.s,
             "eta": self.eta,
             "eta_mm": self.eta_mm,
+            "stall_ratio": self.stall_ratio,
             "max_cycles": self.max_cycles,
             "broyden": variant.broyden,
             "adaptive": variant.adaptive,
+            "adaptive_law": variant.adaptive_law,
             "goal_each_cycle": self.goal_each_cycle,
         }
         if self.fixed_cycles:
@@ -942,7 +951,7 @@ def table2_rows(
     factors: Sequence[float] = (0.5, 0.7, 1.0),
     samples: int = 45,
     stop_mm: float = 2.0,
-    eta: float = 0.3,
+    eta: float = 0.1,
     max_cycles: int = 40,
     eta_mm: float = 0.15,
 ) -> list[Row]:
@@ -965,7 +974,7 @@ def table3_rows(
     s: float = 0.5,
     samples: int = 45,
     stop_mm: float = 4.0,
-    eta: float = 0.3,
+    eta: float = 0.1,
     max_cycles: int = 60,
     eta_mm: float = 0.15,
 ) -> list[Row]:

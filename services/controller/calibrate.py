@@ -25,7 +25,7 @@ import logging
 import math
 import os
 import time
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
@@ -426,6 +426,37 @@ def _bool(params: Params, name: str, default: bool) -> bool:
     return v
 
 
+@dataclass(frozen=True)
+class ApproachGain(AdaptiveGain):
+    """The servo factor the other way round: ``gain_at_infinity`` far from the goal, falling
+    to ``gain_at_zero`` near it, ``lambda(x) = g_inf - (g_inf - g_0) exp(-l0' x / (g_inf -
+    g_0))`` (``l0'`` = ``slope_at_zero``, the rise at x = 0).
+
+    Far away big steps save cycles (the Broyden update corrects the Jacobian after the first
+    of them); near the goal a small factor averages the detection noise over cycles, where a
+    large one passes it on to the hand almost entirely.
+    """
+
+    def __post_init__(self) -> None:
+        vals = (self.gain_at_zero, self.gain_at_infinity, self.slope_at_zero, self.max_gain)
+        if not all(math.isfinite(v) for v in vals):
+            raise ServoError(f"approach gain parameters must be finite, got {vals}")
+        if not 0.0 < self.gain_at_zero <= self.gain_at_infinity:
+            raise ServoError("approach gain: need 0 < gain_at_zero <= gain_at_infinity")
+        if self.slope_at_zero < 0.0 or not self.max_gain > 0.0:
+            raise ServoError("approach gain: slope_at_zero >= 0 and max_gain > 0")
+
+    def __call__(self, x: float) -> float:
+        a = self.gain_at_infinity - self.gain_at_zero
+        lam = self.gain_at_zero if a == 0.0 else (
+            self.gain_at_infinity - a * math.exp(-self.slope_at_zero * x / a)
+        )
+        return min(lam, self.max_gain)
+
+
+ADAPTIVE_LAWS = ("visp", "approach")
+
+
 def servo_options(params: Params, s: float) -> tuple[BroydenConfig | None, AdaptiveGain | None]:
     """The servo's options beyond the paper, from job parameters (off by default).
 
@@ -433,10 +464,11 @@ def servo_options(params: Params, s: float) -> tuple[BroydenConfig | None, Adapt
     (``broyden_min_step_m``, 2 mm: smaller motions are not learned from, since near the
     goal detection noise and bias are a large part of their image motion;
     ``broyden_max_condition_growth``: the conditioning guard).
-    ``adaptive``: ViSP's adaptive servo factor, ``s`` far from the goal (where the Jacobian
-    of the start place is the poorest model of the path) rising to ``adaptive_gain_at_zero``
-    near it (where the steps are small and the model good), halfway at
-    ``adaptive_half_px`` of ``||Q* - Q||``.
+    ``adaptive``: an adaptive servo factor, ``s`` at one end and ``adaptive_gain`` (0.9) at
+    the other, halfway at ``adaptive_half_px`` of ``||Q* - Q||``. ``adaptive_law`` =
+    ``visp`` (ViSP's law: ``s`` far from the goal, where the start place's Jacobian is the
+    poorest model of the path, rising to 0.9 near it) or ``approach`` (:class:`ApproachGain`:
+    0.9 far, falling to ``s`` near the goal).
     """
     broyden = None
     if _bool(params, "broyden", False):
@@ -445,15 +477,23 @@ def servo_options(params: Params, s: float) -> tuple[BroydenConfig | None, Adapt
             min_step=_float(params, "broyden_min_step_m", 2e-3, 0.0, 0.05),
             max_condition_growth=_float(params, "broyden_max_condition_growth", 100.0, 1.0, 1e6),
         )
-    adaptive = None
+    adaptive: AdaptiveGain | None = None
     if _bool(params, "adaptive", False):
-        g0 = max(s, _float(params, "adaptive_gain_at_zero", 0.9, 0.01, 2.0))
+        law = params.get("adaptive_law", "visp")
+        if law not in ADAPTIVE_LAWS:
+            raise ServoError(f"adaptive_law must be one of {ADAPTIVE_LAWS}, got {law!r}")
+        other = max(s, _float(params, "adaptive_gain", 0.9, 0.01, 2.0))
         half = _float(params, "adaptive_half_px", 15.0, 0.1, 1000.0)
-        # lambda(x) = (g0 - s) exp(-slope x / (g0 - s)) + s is halfway at x = half.
-        slope = (g0 - s) * math.log(2.0) / half
-        adaptive = AdaptiveGain(
-            gain_at_zero=g0, gain_at_infinity=s, slope_at_zero=slope, max_gain=max(g0, s)
-        )
+        # Halfway between the two factors at x = half: exp(-slope x / |a|) = 1/2.
+        slope = (other - s) * math.log(2.0) / half
+        if law == "visp":
+            adaptive = AdaptiveGain(
+                gain_at_zero=other, gain_at_infinity=s, slope_at_zero=slope, max_gain=other
+            )
+        else:
+            adaptive = ApproachGain(
+                gain_at_zero=s, gain_at_infinity=other, slope_at_zero=slope, max_gain=other
+            )
     return broyden, adaptive
 
 
@@ -478,10 +518,11 @@ def job_servo_spot(ctx: JobContext, params: Params) -> tuple[str, Params]:
     Parameters: ``calibration`` (file), ``goal_each_cycle`` (Q* measured in every frame
     rather than once at the start), ``s``, ``eta`` (px, on ``||Q* - Q||``), ``eta_mm``
     (> 0: also stop once ``||J^+ (Q* - Q)||``, the distance left by the Jacobian's account,
-    is below it: status "stopped", a success), ``max_cycles``; ``fixed_cycles`` = N > 0
-    runs exactly N cycles whatever the error (as the paper's Table 1: 11), which is then
-    the job's success; ``broyden``, ``adaptive``
-    (see :func:`servo_options`). The job never looks at the world: its only stop criteria
+    is below it: status "stopped", a success; with ``stall_ratio`` r > 0 only once the image
+    error has also stopped falling, ``||Q*-Q||_t > r ||Q*-Q||_t-1``), ``max_cycles``;
+    ``fixed_cycles`` = N > 0 runs exactly N cycles whatever the error (as the paper's
+    Table 1: 11), which is then the job's success; ``broyden``, ``adaptive`` (see
+    :func:`servo_options`). The job never looks at the world: its only stop criteria
     are image ones; an experiment judges the cycles from their stamps. Every cycle's
     arm-reported hand tip, Q, Q*, control, gain and stamps go to ``servo_spot.json``, also
     when the servo fails (then the job answers with the cause).
@@ -493,6 +534,7 @@ def job_servo_spot(ctx: JobContext, params: Params) -> tuple[str, Params]:
     max_cycles = _int(params, "max_cycles", 30, 1, 500)
     fixed = _int(params, "fixed_cycles", 0, 0, 500)
     eta_m = _float(params, "eta_mm", 0.0, 0.0, 100.0) * 1e-3
+    stall = _float(params, "stall_ratio", 0.0, 0.0, 1.0)
     goal_each_cycle = _bool(params, "goal_each_cycle", False)
     broyden, adaptive = servo_options(params, s)
     if fixed:
@@ -550,14 +592,21 @@ def job_servo_spot(ctx: JobContext, params: Params) -> tuple[str, Params]:
     def actuate(c: np.ndarray) -> np.ndarray:
         return arm.move_to(arm.p_base_m + c)
 
+    errors: list[float] = []
+
     def near_enough(rec: CycleRecord) -> bool:
         # ||J^+ (Q* - Q)||, the distance the Jacobian says is left: the part of the image
         # error that a motion can remove. The rest (detections not exactly consistent with
-        # one 3D point, ~0.3-0.5 px here) is out of any motion's reach, so on the image
-        # error alone a tight eta would never be met.
-        return bool(
-            eta_m > 0.0 and rec.applied and float(np.linalg.norm(rec.control)) < eta_m * rec.gain
-        )
+        # one 3D point, 0.1-0.5 px here) is out of any motion's reach, so on the image error
+        # alone a tight eta would never be met. A stale Jacobian can understate the depth
+        # left, though (1 mm of depth is ~0.2 px of disparity), so with ``stall_ratio`` the
+        # servo also waits until the image error has stopped falling: at the noise floor.
+        errors.append(rec.error_norm)
+        if not (eta_m > 0.0 and rec.applied):
+            return False
+        if float(np.linalg.norm(rec.control)) >= eta_m * rec.gain:
+            return False
+        return stall <= 0.0 or (len(errors) > 1 and errors[-1] > stall * errors[-2])
 
     res = run_servo(
         task,
@@ -587,6 +636,7 @@ def job_servo_spot(ctx: JobContext, params: Params) -> tuple[str, Params]:
             "s": s,
             "eta": eta,
             "eta_mm": eta_m * 1e3,
+            "stall_ratio": stall,
             "max_cycles": max_cycles,
             "fixed_cycles": fixed,
             "broyden": None if broyden is None else asdict(broyden),

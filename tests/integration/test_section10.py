@@ -100,7 +100,8 @@ def test_fixed_cycles_and_options(wide_cell: CellHandle, tmp_path) -> None:
     assert tr["stop_cycle"] == 4 and len(tr["cycles"]) == 5
     assert rec["fixed_cycles"] == 4 and rec["broyden"] and rec["adaptive"]
     gains = [c["gain"] for c in rec["cycles"][:4]]
-    assert gains[0] == pytest.approx(0.5, abs=0.05) and gains[-1] > gains[0]  # adaptive
+    # the adaptive factor of the online variant: large far from the goal, s near it
+    assert gains[0] > 0.8 and gains[-1] < gains[0], gains
     assert any("broyden updated" in c["jacobian_note"] for c in rec["cycles"])
     e = np.abs(tr["cycles"][-1]["error_mm"])
     assert e.max() < 0.1 * np.linalg.norm(tr["cycles"][0]["error_mm"])
