@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 
@@ -46,6 +47,8 @@ class FeaturesService(Service):
         self.tip = HandTipDetector()
         self.pool = ThreadPoolExecutor(max_workers=2, thread_name_prefix="camera")
         self._last_seq: int | None = None
+        self._measuring = 0
+        self._count_lock = threading.Lock()
 
     def setup(self) -> None:
         self.pub = self.bus.publisher(self.keys.features, "state")
@@ -109,6 +112,10 @@ class FeaturesService(Service):
 
     def on_frame(self, frame: StereoFrame) -> None:
         self._account(frame)
+        if self._measuring:
+            # A servo cycle is waiting on a measurement: the control path gets the cores.
+            self.bus.count("stream_skipped")
+            return
         self.pub.put(self.measure(frame, STREAM_KINDS))
 
     def on_measure(self, req: MeasureRequest) -> Features:
@@ -121,6 +128,15 @@ class FeaturesService(Service):
             raise Refusal(
                 f"unknown feature kind(s) {bad}; valid kinds: {', '.join(KINDS)}", "bad_request"
             )
+        with self._count_lock:
+            self._measuring += 1
+        try:
+            return self._measure_fresh(req)
+        finally:
+            with self._count_lock:
+                self._measuring -= 1
+
+    def _measure_fresh(self, req: MeasureRequest) -> Features:
         try:
             frame = self.bus.request(
                 self.keys.stereo_capture,
