@@ -328,7 +328,10 @@ class World:
                 # Publish on a fixed period, and at once when motion ends, so that a driver
                 # waiting for "settled" is not held back by the period.
                 if now - last_pub >= self.publish_period or moving != was_moving:
-                    truth = now - last_truth >= self.truth_period
+                    # Ground truth too when motion starts or ends: an experiment then finds
+                    # the settled state at the very stamp the arm reports as "done", even
+                    # at full speed, where the next motion may begin within a truth period.
+                    truth = now - last_truth >= self.truth_period or moving != was_moving
                     self._publish(truth)
                     last_pub = now
                     if truth:
