@@ -345,6 +345,54 @@ def cycles_from_result(doc: dict[str, Any]) -> list[dict[str, float]]:
     ]
 
 
+class SpotScene:
+    """The bench's hold on one cell: a client, and the light spot set through the
+    simulator's experiment-only control (as :class:`vservo.experiments.Lab` does).
+
+    It keeps only the newest ground-truth state, not a history as ``Lab`` does, so that
+    the harness's own memory stays flat through a soak.
+    """
+
+    def __init__(self, endpoint: str, cell: str) -> None:
+        from protocol.messages import TruthState
+        from vservo.client import CellClient
+        from vservo.feed import Latest
+
+        self.bus = Bus(BusConfig(connect=(endpoint,)), CellKeys(cell), "bench-load")
+        try:
+            self.client = CellClient(self.bus)
+            self.truth: Latest[TruthState] = Latest("ground truth", stale_s=5.0)
+            self.bus.subscribe(self.bus.keys.truth, TruthState, self.truth.put, latest_only=True)
+            self.scene = self.bus.publisher(self.bus.keys.sim_control, "command")
+            self.truth.wait_for(lambda _t: True, 15.0)
+        except BaseException:
+            self.bus.close()
+            raise
+
+    def light_spot(self, p_base_m: np.ndarray | None) -> None:
+        from protocol.messages import SimControl
+
+        if p_base_m is None:
+            msg = SimControl(header=self.bus.header(), hide_light_spot=True)
+        else:
+            p = (float(p_base_m[0]), float(p_base_m[1]), float(p_base_m[2]))
+            msg = SimControl(header=self.bus.header(), light_spot_base_m=p)
+        self.scene.put(msg)
+
+        def shown(t: Any) -> bool:
+            spot = t.light_spot_base_m
+            if p_base_m is None or spot is None:
+                return p_base_m is None and spot is None
+            return bool(np.allclose(spot, p_base_m, atol=1e-9))
+
+        # Wait until the world shows it, so that the next capture sees the new scene.
+        self.truth.wait_for(shown, 3.0)
+        time.sleep(0.05)
+
+    def close(self) -> None:
+        self.bus.close()
+
+
 @dataclass
 class CellRun:
     cell: str
@@ -359,14 +407,13 @@ class CellRun:
     def loop(self, endpoint: str, deadline: float, stop: threading.Event) -> None:
         """Run ``servo_spot`` from alternating start places until ``deadline``."""
         from vservo.cell import WORKING_SPACE
-        from vservo.experiments import Lab
 
         goal = np.array(WORKING_SPACE.centre_base_m)
         job_dir = os.path.join(self.run_dir, "jobs")
         os.makedirs(job_dir, exist_ok=True)
         result = os.path.join(job_dir, "servo_spot.json")
         try:
-            lab = Lab(endpoint, self.cell, job_dir)
+            lab = SpotScene(endpoint, self.cell)
         except (VservoError, TimeoutError) as exc:
             self.errors.append(f"lab: {exc}")
             return
