@@ -256,12 +256,18 @@ class ProcSampler:
                 "rss_max_mb": _nanstat(np.nanmax, rss),
                 "rss_slope_mb_per_min": math.nan,
                 "rss_slope_after_warmup_mb_per_min": math.nan,
+                "rss_slope_second_half_mb_per_min": math.nan,
             }
             if ok.sum() >= 3:
                 row["rss_slope_mb_per_min"] = _slope_per_min(t[ok], rss[ok])
                 late = ok & (t >= warm)
                 if late.sum() >= 3:
                     row["rss_slope_after_warmup_mb_per_min"] = _slope_per_min(t[late], rss[late])
+                # A step (an allocator arena, a cache filling) early in a run reads as a
+                # slope over the whole run; the second half shows whether growth goes on.
+                half = ok & (t >= t[-1] / 2.0)
+                if half.sum() >= 3:
+                    row["rss_slope_second_half_mb_per_min"] = _slope_per_min(t[half], rss[half])
             out[name] = row
         return out
 
@@ -860,7 +866,7 @@ def print_result(result: dict[str, Any], soak: bool) -> None:
     pt = Table(title="processes: CPU (% of one core) and RSS")
     cols = ["process", "cpu mean", "cpu max", "rss start MB", "rss max MB", "rss end MB"]
     if soak:
-        cols.append("slope MB/min (after warm-up)")
+        cols += ["slope MB/min after warm-up", "slope MB/min 2nd half"]
     for col in cols:
         pt.add_column(col, justify="right")
     for name, p in result["processes"].items():
@@ -874,6 +880,7 @@ def print_result(result: dict[str, Any], soak: bool) -> None:
         ]
         if soak:
             row.append(_f(p["rss_slope_after_warmup_mb_per_min"], 2))
+            row.append(_f(p["rss_slope_second_half_mb_per_min"], 2))
         pt.add_row(*row)
     mc = result["series"]["machine_cpu_pct"]
     ours = sum(_nz(p["cpu_mean_pct"]) for p in result["processes"].values())
