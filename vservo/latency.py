@@ -23,7 +23,7 @@ import numpy as np
 from vservo.errors import ConfigError
 
 STAGES: tuple[tuple[str, str, str], ...] = (
-    ("capture", "capture", "image_server"),
+    ("capture", "grab", "image_server"),
     ("image_transport", "image_server", "features_rx"),
     ("feature_extraction", "features_rx", "features"),
     ("features_transport", "features", "measured"),
@@ -31,11 +31,14 @@ STAGES: tuple[tuple[str, str, str], ...] = (
     ("command_transport", "control", "arm_rx"),
     ("arm_acceptance", "arm_rx", "arm_accepted"),
     ("motion", "arm_accepted", "arm_done"),
-    ("wait_fresh_frame", "arm_done", "next_capture"),
+    ("wait_fresh_frame", "arm_done", "next_grab"),
 )
-"""(stage, from stamp, to stamp), in the order a cycle runs through them."""
+"""(stage, from stamp, to stamp), in the order a cycle runs through them. ``grab``: the
+camera starts taking the frame (here: rendering a world state at or after ``arm_done``);
+the time from the motion's end to it (reply, measure request, capture request) is the
+wait for a fresh frame, and ``capture`` is producing the images."""
 
-PERCEPTION_TO_COMMAND = ("perception_to_command", "capture", "arm_accepted")
+PERCEPTION_TO_COMMAND = ("perception_to_command", "grab", "arm_accepted")
 """Capture to command accepted, motion excluded: the system's own reaction time."""
 
 BUDGET_FILE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
@@ -49,8 +52,8 @@ def stage_times_ms(stamps: Mapping[str, float]) -> dict[str, float]:
     for name, a, b in (*STAGES, PERCEPTION_TO_COMMAND):
         if a in stamps and b in stamps:
             out[name] = (float(stamps[b]) - float(stamps[a])) * 1e-6
-    if "capture" in stamps and "next_capture" in stamps:
-        out["cycle"] = (float(stamps["next_capture"]) - float(stamps["capture"])) * 1e-6
+    if "grab" in stamps and "next_grab" in stamps:
+        out["cycle"] = (float(stamps["next_grab"]) - float(stamps["grab"])) * 1e-6
     return out
 
 

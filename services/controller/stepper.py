@@ -52,8 +52,8 @@ class ArmStepper:
             raise ServoError("frame captured before the motion was done")
         self._measure = {st.stage: float(st.stamp_ns) for st in f.header.trace}
         self._measure["measured"] = now
-        if self.cycles and "next_capture" not in self.cycles[-1]:
-            self.cycles[-1]["next_capture"] = float(f.capture_ns)
+        if self.cycles and "next_grab" not in self.cycles[-1] and "grab" in self._measure:
+            self.cycles[-1]["next_grab"] = self._measure["grab"]
         return f
 
     def stages_ms(self) -> list[dict[str, float]]:

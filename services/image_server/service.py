@@ -70,9 +70,13 @@ class ImageService(Service):
 
     def _stereo(self, not_before_ns: int, timeout_s: float) -> StereoFrame:
         assert self.driver is not None
+        # "capture" is the instant the images show; "grab" when this camera started making
+        # them (a simulated camera renders a state it was sent earlier).
+        t_grab = time.time_ns()
         cap = self.driver.grab_stereo(not_before_ns, timeout_s)
         head = cap.head or self.head
-        trace = [Stamp(stage="capture", stamp_ns=cap.stamp_ns)]
+        trace = [Stamp(stage="capture", stamp_ns=cap.stamp_ns),
+                 Stamp(stage="grab", stamp_ns=max(t_grab, cap.stamp_ns))]
         return StereoFrame(
             header=self.bus.header(stamp_ns=cap.stamp_ns, trace=trace, stage="image_server"),
             frame_seq=next(self.frame_seq),

@@ -7,7 +7,7 @@ from vservo.latency import STAGES, check, get_budget, load_budgets, stage_times_
 
 def cycle_stamps(t0: float, ms: dict[str, float]) -> dict[str, float]:
     """Stamps (ns) for one cycle whose stages last ``ms`` (default 1 ms each)."""
-    st = {"capture": t0}
+    st = {"grab": t0}
     t = t0
     for name, _a, b in STAGES:
         t += ms.get(name, 1.0) * 1e6
