@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import bisect
 import threading
+import time
 from collections import deque
 from typing import Any
 
@@ -47,9 +48,18 @@ class TruthHistory:
         with self.lock:
             return self.states[-1]
 
-    def at(self, stamp_ns: int) -> TruthState:
-        """The state published nearest to ``stamp_ns``."""
+    def at(self, stamp_ns: int, timeout_s: float = 5.0) -> TruthState:
+        """The first state published at or after ``stamp_ns`` (waiting for it: on a loaded
+        machine the newest state received may still be older than the instant asked for);
+        the nearest one if none arrives in time."""
         self.latest()
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            with self.lock:
+                if self.stamps and self.stamps[-1] >= stamp_ns:
+                    stamps = list(self.stamps)
+                    return self.states[bisect.bisect_left(stamps, stamp_ns)]
+            time.sleep(0.01)
         with self.lock:
             stamps = list(self.stamps)
             i = bisect.bisect_left(stamps, stamp_ns)

@@ -24,7 +24,7 @@ def test_arm_reaches_commanded_positions(cell: CellHandle) -> None:
     for p in targets:
         reply = cell.client.move_to(p)
         assert reply.status == "done" and reply.done_ns > 0
-        true_tip = np.array(cell.truth.at(reply.done_ns + 50_000_000).p_tip_base_m)
+        true_tip = np.array(cell.truth.at(reply.done_ns).p_tip_base_m)
         err_mm = np.linalg.norm(true_tip - p) * 1e3
         assert err_mm < 0.5, f"hand tip {err_mm:.3f} mm from {p}"
 
