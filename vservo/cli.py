@@ -8,8 +8,9 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, TypeVar
 
 import typer
 from rich.console import Console
@@ -28,6 +29,7 @@ app = typer.Typer(
 )
 console = Console(stderr=True)
 STATE_FILE = Path(".vservo/up.json")
+T = TypeVar("T")
 
 Connect = Annotated[str, typer.Option(help="router endpoint", envvar="VSERVO_CONNECT")]
 CellOpt = Annotated[str, typer.Option(help="cell name (key space)", envvar="VSERVO_CELL")]
@@ -37,6 +39,14 @@ def _run_dir(base: str, tag: str) -> str:
     d = os.path.join(base, time.strftime("%Y%m%d-%H%M%S") + f"-{tag}")
     os.makedirs(d, exist_ok=True)
     return d
+
+
+def _csv(value: str, cast: Callable[[str], T], flag: str, what: str) -> tuple[T, ...]:
+    """A comma-separated option as a tuple, or a clear error naming the flag."""
+    try:
+        return tuple(cast(v) for v in value.split(","))
+    except ValueError:
+        raise typer.BadParameter(f"{flag} must be {what}, got {value!r}") from None
 
 
 def _bus(connect: str, cell: str, sender: str = "cli") -> Bus:
@@ -326,12 +336,7 @@ def experiment_calibration(
     """Calibrate with 8, 45, 225 samples; compare with the true cameras; servo to a spot."""
     from vservo.experiments import run_calibration_experiment
 
-    try:
-        counts = tuple(int(v) for v in samples.split(","))
-    except ValueError:
-        raise typer.BadParameter(
-            f"--samples must be integers like 8,45,225, got {samples!r}"
-        ) from None
+    counts = _csv(samples, int, "--samples", "integers like 8,45,225")
     if not counts or any(n not in (8, 45, 225) for n in counts):
         raise typer.BadParameter("--samples: each count must be 8, 45 or 225")
     if not 0 < s <= 2:
@@ -432,12 +437,7 @@ def experiment_table1(
     """Table 1: calibrations with 225, 45, 8 samples; s = 0.5; 11 cycles; final error."""
     from vservo import section10 as s10
 
-    try:
-        counts = tuple(int(v) for v in samples.split(","))
-    except ValueError:
-        raise typer.BadParameter(
-            f"--samples must be integers like 225,45,8, got {samples!r}"
-        ) from None
+    counts = _csv(samples, int, "--samples", "integers like 225,45,8")
     if cycles < 1:
         raise typer.BadParameter(f"--cycles must be at least 1, got {cycles}")
     rows = s10.table1_rows(counts, s=s, cycles=cycles)
@@ -470,12 +470,7 @@ def experiment_table2(
     """Table 2: s = 0.5, 0.7, 1.0; cycles until < 2 mm; final error; oversteering."""
     from vservo import section10 as s10
 
-    try:
-        fs = tuple(float(v) for v in factors.split(","))
-    except ValueError:
-        raise typer.BadParameter(
-            f"--factors must be numbers like 0.5,0.7,1.0, got {factors!r}"
-        ) from None
+    fs = _csv(factors, float, "--factors", "numbers like 0.5,0.7,1.0")
     rows = s10.table2_rows(
         fs, samples=samples, stop_mm=stop_mm, eta=eta, max_cycles=max_cycles, eta_mm=eta_mm
     )
