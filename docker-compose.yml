@@ -51,5 +51,5 @@ services:
 
   recorder:
     <<: *vservo
-    command: ["python", "-m", "vservo.recorder", "--out", "/runs/recording.rrd"]
+    command: ["python", "-m", "vservo.launch.recorder", "--out", "/runs/recording.rrd"]
     volumes: ["./runs:/runs"]

@@ -32,10 +32,9 @@ import msgspec
 import zenoh
 
 from protocol.codec import decode, encode
-from protocol.errors import ProtocolError
+from protocol.errors import ProtocolError, VservoError
 from protocol.keys import CellKeys
 from protocol.messages import ErrorReply, Header, Stamp
-from vservo.errors import VservoError
 
 log = logging.getLogger(__name__)
 

@@ -1,9 +1,14 @@
-"""Protocol errors."""
+"""The error root of the whole project, and the protocol's own error.
+
+The root lives here, at the bottom layer, so that every layer above can derive from it
+without ``protocol`` importing anything of the project.
+"""
 
 from __future__ import annotations
 
-from vservo.errors import VservoError
 
+class VservoError(Exception):
+    """Root of all deliberate vservo errors; callers catch it to tell refusals from bugs."""
 
 class ProtocolError(VservoError, ValueError):
     """A payload could not be decoded into the expected message.

@@ -1,6 +1,6 @@
 """Simulated drivers: the arm's and head's control units and the cameras, over the bus.
 
-They implement :mod:`vservo.drivers`' interfaces by talking to the world process
+They implement :mod:`vservo.runtime.drivers`' interfaces by talking to the world process
 (``sim/joints`` in, ``sim/actuate`` out, ``sim/scene`` for rendering), exactly where a
 real adapter would talk to a robot controller or a frame grabber. The arm driver keeps
 the arm's own kinematic model (as a robot controller does) for inverse kinematics and
@@ -32,15 +32,15 @@ from protocol.messages import (
     SimJoints,
     SimScene,
 )
-from vservo.drivers import (
+from vservo.errors import DriverError
+from vservo.runtime.drivers import (
     ArmDriver,
     CameraDriver,
     DriverContext,
     HeadDriver,
     StereoCapture,
 )
-from vservo.errors import DriverError
-from vservo.feed import FeedError, Latest
+from vservo.runtime.feed import FeedError, Latest
 
 log = logging.getLogger(__name__)
 

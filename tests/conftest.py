@@ -12,9 +12,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from protocol.bus import Bus, BusConfig
 from protocol.keys import CellKeys
-from vservo.client import CellClient
-from vservo.evaluate import TruthHistory
-from vservo.launcher import CellLauncher
+from vservo.lab.truth import TruthHistory
+from vservo.launch.launcher import CellLauncher
+from vservo.runtime.client import CellClient
 
 
 class CellHandle:

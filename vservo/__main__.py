@@ -1,3 +1,3 @@
-from vservo.cli import app
+from vservo.cli.app import app
 
 app()

@@ -6,9 +6,18 @@ to tell our own refusals from bugs.
 
 from __future__ import annotations
 
+from protocol.errors import ProtocolError, VservoError
 
-class VservoError(Exception):
-    """Root of all deliberate vservo errors."""
+__all__ = [
+    "CalibrationError",
+    "ConfigError",
+    "DriverError",
+    "ProtocolError",
+    "ServoError",
+    "SingularJacobianError",
+    "UnknownNameError",
+    "VservoError",
+]
 
 
 class ConfigError(VservoError):

@@ -39,9 +39,9 @@ from protocol.messages import (
     Stop,
 )
 from services.arm_driver.config import ArmConfig
-from vservo.drivers import ARM_DRIVERS, ArmDriver, DriverContext, load_driver
 from vservo.errors import DriverError
 from vservo.runtime import Service
+from vservo.runtime.drivers import ARM_DRIVERS, ArmDriver, DriverContext, load_driver
 
 log = logging.getLogger("vservo.arm_driver")
 

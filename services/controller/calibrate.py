@@ -2,7 +2,7 @@
 
 ``calibrate``: the hand stops on equidistant places of the working space; the arm's own
 hand-tip positions and the tips detected in both images give M1 and M2 by the DLT
-(:func:`vservo.geometry.estimate_projection`); then, per camera, the hand tip is servoed to
+(:func:`vservo.vs.estimate_projection`); then, per camera, the hand tip is servoed to
 the image centre on two planes X = X1 and X = X2 with the 2x2 Jacobian (columns Y, Z of
 eq. 9, inverted) and the two points reached define the optical axis; then the hand is
 moved along that axis and the sharpness around the tip (variance of the Laplacian) gives
@@ -33,22 +33,25 @@ import numpy as np
 from protocol.messages import Calibrated, CalibratedCamera, Features, ServoStatus
 from services.controller.jobs import JOBS, JobContext, Params, _write, collect_samples
 from services.controller.stepper import ArmStepper
-from vservo import calibration as calib
+from vservo import calib
 from vservo.cell import ARM_BOX, WORKING_SPACE
-from vservo.client import CommandRejected
 from vservo.errors import CalibrationError, ServoError
-from vservo.geometry import back_project_ray, estimate_projection, optical_axis, triangulate
-from vservo.servo import (
+from vservo.runtime.client import CommandRejected
+from vservo.vs import (
     AdaptiveGain,
     BroydenConfig,
     CycleRecord,
     Measurement,
+    ServoOutcome,
     ServoResult,
+    back_project_ray,
+    estimate_projection,
+    optical_axis,
     plane_servo_task,
     run_servo,
     stereo_point_task,
+    triangulate,
 )
-from vservo.servo import ServoStatus as ServoStatus_
 
 log = logging.getLogger("vservo.controller")
 
@@ -616,7 +619,7 @@ def job_servo_spot(ctx: JobContext, params: Params) -> tuple[str, Params]:
         on_cycle=lambda r: _publish_cycle(ctx, "servo_spot", r, arm.p_base_m),
         stop_when=near_enough,
     )
-    ok = res.ok or (bool(fixed) and res.status is ServoStatus_.MAX_CYCLES)
+    ok = res.ok or (bool(fixed) and res.status is ServoOutcome.MAX_CYCLES)
     out = _write(
         ctx,
         "servo_spot.json",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from dataclasses import dataclass
 
-from vservo import calibration as calib
+from vservo import calib
 from vservo.runtime import base_parser
 
 

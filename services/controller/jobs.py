@@ -21,8 +21,8 @@ import numpy as np
 
 from protocol.messages import Features, ServoStatus
 from vservo.cell import WORKING_SPACE
-from vservo.client import CellClient
 from vservo.errors import ServoError, UnknownNameError
+from vservo.runtime.client import CellClient
 
 log = logging.getLogger("vservo.controller")
 

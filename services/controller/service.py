@@ -20,10 +20,10 @@ from services.controller import calibrate as _calibrate  # noqa: F401  (register
 from services.controller.config import ControllerConfig
 from services.controller.jobs import JobContext, get_job
 from services.controller.journal import Journal
-from vservo import calibration as calib
-from vservo.client import CellClient, CommandRejected
+from vservo import calib
 from vservo.errors import CalibrationError, UnknownNameError, VservoError
 from vservo.runtime import Service
+from vservo.runtime.client import CellClient, CommandRejected
 
 log = logging.getLogger("vservo.controller")
 

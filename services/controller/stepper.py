@@ -3,7 +3,7 @@
 :class:`ArmStepper` moves the hand (and waits until settled) and measures on a frame
 captured after the motion; it keeps each cycle's stamps (the frame's trace, the
 controller's own, the arm driver's reply trace) so that the cycle's latency splits by
-stage (:func:`vservo.latency.stage_times_ms`).
+stage (:func:`vservo.cell.latency.stage_times_ms`).
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ from typing import Any
 import numpy as np
 
 from protocol.messages import Features
+from vservo.cell.latency import stage_times_ms
 from vservo.errors import ServoError
-from vservo.latency import stage_times_ms
 
 
 class ArmStepper:

@@ -14,9 +14,9 @@ import threading
 from protocol.bus import Refusal
 from protocol.messages import CommandReply, HeadCommand, HeadStateMsg
 from services.head_driver.config import HeadConfig
-from vservo.drivers import HEAD_DRIVERS, DriverContext, HeadDriver, load_driver
 from vservo.errors import DriverError
 from vservo.runtime import Service
+from vservo.runtime.drivers import HEAD_DRIVERS, DriverContext, HeadDriver, load_driver
 
 log = logging.getLogger("vservo.head_driver")
 

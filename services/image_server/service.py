@@ -25,9 +25,9 @@ from protocol.messages import (
     StereoFrame,
 )
 from services.image_server.config import ImageConfig
-from vservo.drivers import CAMERA_DRIVERS, CameraDriver, DriverContext, load_driver
 from vservo.errors import DriverError
 from vservo.runtime import Service
+from vservo.runtime.drivers import CAMERA_DRIVERS, CameraDriver, DriverContext, load_driver
 
 log = logging.getLogger("vservo.image_server")
 

@@ -94,7 +94,7 @@ def test_nan_target_and_unknown_command_are_refused_by_name(cell: CellHandle) ->
     # A well-formed but unknown job and an out-of-range head set-point are refused too.
     with pytest.raises(RemoteError, match=r"unknown job .dance.; valid names: calibrate, grid, .*tour"):
         cell.client.job("dance")
-    from vservo.client import CommandRejected
+    from vservo.runtime.client import CommandRejected
 
     with pytest.raises(CommandRejected, match="pan_rad"):
         cell.client.head(pan_rad=3.0)

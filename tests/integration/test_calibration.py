@@ -11,10 +11,10 @@ import pytest
 
 from protocol.messages import Calibrated
 from tests.conftest import CellHandle
-from vservo import calibration as calib
+from vservo import calib
 from vservo.cell import WORKING_SPACE
-from vservo.experiments import Lab, evaluate_calibration, servo_to_spot
-from vservo.feed import Latest
+from vservo.lab.lab import Lab, evaluate_calibration, servo_to_spot
+from vservo.runtime.feed import Latest
 
 pytestmark = pytest.mark.integration
 

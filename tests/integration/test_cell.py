@@ -8,8 +8,8 @@ import pytest
 from services.controller.jobs import TipSample  # noqa: F401  (job output schema)
 from tests.conftest import CellHandle
 from vservo.cell import WORKING_SPACE
-from vservo.client import CommandRejected
-from vservo.evaluate import evaluate_samples
+from vservo.lab.truth import evaluate_samples
+from vservo.runtime.client import CommandRejected
 
 pytestmark = pytest.mark.integration
 

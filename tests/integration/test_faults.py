@@ -21,7 +21,7 @@ from protocol.bus import RemoteError, RequestTimeout
 from protocol.keys import SERVICES, service_from_key
 from tests.conftest import CellHandle, start_cell
 from vservo.cell import WORKING_SPACE
-from vservo.client import CellClient, CommandRejected
+from vservo.runtime.client import CellClient, CommandRejected
 
 pytestmark = pytest.mark.integration
 
@@ -194,7 +194,7 @@ def test_a_camera_that_stops_ends_the_servo_task_with_a_clear_error(fresh: CellH
     cal = str(tmp_path / "cal.json")
     reply = h.client.job("calibrate", {"samples": 8, "output": cal, "axes": False})
     assert reply.ok, reply.message
-    from vservo.experiments import Lab
+    from vservo.lab.lab import Lab
 
     lab = Lab(h.launcher.endpoint, h.launcher.cell, str(tmp_path))
     try:
@@ -221,9 +221,9 @@ def test_a_camera_that_stops_ends_the_servo_task_with_a_clear_error(fresh: CellH
 
 def test_latency_bench_reports_a_slowed_stage_over_budget(tmp_path) -> None:
     """End to end: features slowed on purpose by 60 ms; the checker flags that stage."""
-    from vservo.bench.latency import collect_cycles
-    from vservo.experiments import Lab
-    from vservo.latency import check, get_budget
+    from vservo.cell.latency import check, get_budget
+    from vservo.lab.bench.latency import collect_cycles
+    from vservo.lab.lab import Lab
 
     h = start_cell("slow", fps=2.0, record=False,
                    service_args={"features": ["--inject-delay-ms", "60"]})
@@ -243,7 +243,7 @@ def test_latency_bench_reports_a_slowed_stage_over_budget(tmp_path) -> None:
 def test_killing_any_other_service_during_a_servo_task(fresh: CellHandle, tmp_path) -> None:
     """image_server, features, head_driver killed mid-task: the task ends with a clear error
     (or completes), the arm is left at rest, and the launcher brings the service back."""
-    from vservo.experiments import Lab
+    from vservo.lab.lab import Lab
 
     h = fresh
     cal = str(tmp_path / "cal.json")

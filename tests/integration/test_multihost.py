@@ -40,8 +40,8 @@ from protocol.keys import SERVICES, CellKeys, service_from_key
 from protocol.messages import Health, Ping
 from tests.integration.helpers_netns import Hosts, reap_stale, unavailable_reason
 from vservo.cell import WORKING_SPACE
-from vservo.client import CellClient
-from vservo.launcher import wait_port
+from vservo.launch.launcher import wait_port
+from vservo.runtime.client import CellClient
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(150)]
 
@@ -88,7 +88,7 @@ class MultiHostCell:
         listen = ",".join(f"tcp/{lk.a_addr}:{PORT}" for lk in links)
         env = {"MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "PYTHONUNBUFFERED": "1"}
         h = self.hosts
-        router = [py, "-m", "vservo.router", "--listen", listen, *self._zargs()]
+        router = [py, "-m", "vservo.launch.router", "--listen", listen, *self._zargs()]
         h.spawn(self.vsr, "router", router, self.run_dir, env)
         # From the root namespace, over link h: the router is up and the link carries TCP.
         wait_port(self.link_h.a_addr, PORT, 15.0)

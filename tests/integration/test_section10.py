@@ -14,8 +14,8 @@ import pytest
 from rich.console import Console
 
 from tests.conftest import CellHandle, start_cell
-from vservo import section10 as s10
-from vservo.experiments import Lab
+from vservo.lab import section10 as s10
+from vservo.lab.lab import Lab
 
 pytestmark = pytest.mark.integration
 

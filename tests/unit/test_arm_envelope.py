@@ -13,7 +13,7 @@ import pytest
 import protocol.messages as m
 from services.arm_driver.config import ArmConfig
 from services.arm_driver.service import ArmService
-from vservo.drivers import ArmDriver
+from vservo.runtime.drivers import ArmDriver
 
 
 class FakeArm(ArmDriver):

@@ -8,7 +8,7 @@ import os
 import numpy as np
 import pytest
 
-from vservo import calibration as calib
+from vservo import calib
 from vservo.errors import CalibrationError
 
 

@@ -1,4 +1,4 @@
-"""Tests of vservo.geometry against synthetic pinhole cameras K [R | t].
+"""Tests of vservo.vs against synthetic pinhole cameras K [R | t].
 
 The scene follows the paper's Section 10: a 0.2 x 0.4 x 0.2 m working space whose centre is
 1.4 m from the camera, f = 1236 px, 640 x 480 images.
@@ -14,8 +14,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from vservo import geometry as g
 from vservo.errors import CalibrationError, SingularJacobianError, VservoError
+from vservo.vs import geometry as g
 
 F_PX = 1236.0
 WIDTH, HEIGHT = 640, 480

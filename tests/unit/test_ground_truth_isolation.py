@@ -11,7 +11,7 @@ import os
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 FORBIDDEN_ATTRS = {"truth", "truth_all"}
-FORBIDDEN_MODULES = {"sim_robot.truth", "vservo.evaluate"}
+FORBIDDEN_MODULES = {"sim_robot.truth", "vservo.lab.truth"}
 CHECKED = [
     "services",
     "vservo/client.py",

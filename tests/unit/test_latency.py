@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from vservo.latency import STAGES, check, get_budget, load_budgets, stage_times_ms
+from vservo.cell.latency import STAGES, check, get_budget, load_budgets, stage_times_ms
 
 
 def cycle_stamps(t0: float, ms: dict[str, float]) -> dict[str, float]:

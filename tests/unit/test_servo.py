@@ -16,9 +16,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from vservo import geometry as g
-from vservo import servo as sv
 from vservo.errors import ConfigError, ServoError
+from vservo.vs import geometry as g
+from vservo.vs import servo as sv
 
 F_PX = 1236.0
 CENTRE = np.array([0.6, 0.0, 0.3])
@@ -126,7 +126,7 @@ def test_stereo_converges_from_random_starts(u: np.ndarray) -> None:
     hand = Hand(start, stereo(), CENTRE)
     task = sv.stereo_point_task(*stereo(), s=0.5, eta=1e-5, max_cycles=60)
     res = sv.run_servo(task, hand.measure, hand.actuate, start, on_cycle=records.append)
-    assert res.converged and res.status is sv.ServoStatus.CONVERGED and res.ok
+    assert res.converged and res.status is sv.ServoOutcome.CONVERGED and res.ok
     assert np.linalg.norm(res.final_state - CENTRE) < 1e-6
     np.testing.assert_allclose(res.final_state, hand.P)
     assert list(res.cycles) == records
@@ -171,7 +171,7 @@ def test_gain_above_two_oversteers_and_diverges(s: float) -> None:
         max_cycles=60,
         divergence_ratio=5.0,
     )
-    assert not res.converged and res.status is sv.ServoStatus.DIVERGED
+    assert not res.converged and res.status is sv.ServoOutcome.DIVERGED
     assert "diverging" in res.reason and "s = " in res.reason
     assert sv.overshoot_detected(res.cycles)
     e = res.error_norms
@@ -189,7 +189,7 @@ def test_gain_just_above_two_oscillates_without_converging() -> None:
         max_cycles=60,
         divergence_ratio=5.0,
     )
-    assert res.status is sv.ServoStatus.MAX_CYCLES and not res.converged
+    assert res.status is sv.ServoOutcome.MAX_CYCLES and not res.converged
     assert sv.overshoot_detected(res.cycles, min_error=1.0)
     assert res.error_norms.min() > 10.0
 
@@ -208,7 +208,7 @@ def test_stop_when_world_error_per_coordinate() -> None:
     hand = Hand(start_at(np.array([0.5, 0.5, 0.5])), stereo(), CENTRE)
     task = sv.stereo_point_task(*stereo(), s=0.7, eta=1e-6, max_cycles=50)
     res = sv.run_servo(task, hand.measure, hand.actuate, hand.P, stop_when=stop)
-    assert res.status is sv.ServoStatus.STOPPED and res.ok and not res.converged
+    assert res.status is sv.ServoOutcome.STOPPED and res.ok and not res.converged
     assert np.all(np.abs(res.final_state - CENTRE) < 2e-3)
     assert res.cycles[-1].applied is False
     assert "stop_when" in res.reason
@@ -218,7 +218,7 @@ def test_max_cycles_reached() -> None:
     res, hand = servo_point(
         start_at(np.array([0.5, 0.5, 0.5])), model=stereo(), s=0.5, eta=1e-5, max_cycles=3
     )
-    assert res.status is sv.ServoStatus.MAX_CYCLES and not res.converged and not res.ok
+    assert res.status is sv.ServoOutcome.MAX_CYCLES and not res.converged and not res.ok
     assert res.n_actuations == 3 and len(res.cycles) == 4
     assert "max_cycles = 3" in res.reason
     assert res.final_error == pytest.approx(res.cycles[-1].error_norm)
@@ -227,7 +227,7 @@ def test_max_cycles_reached() -> None:
 
 def test_zero_max_cycles_only_measures() -> None:
     res, _ = servo_point(start_at(np.array([0.5, 0.5, 0.5])), model=stereo(), max_cycles=0)
-    assert res.status is sv.ServoStatus.MAX_CYCLES and res.n_actuations == 0
+    assert res.status is sv.ServoOutcome.MAX_CYCLES and res.n_actuations == 0
 
 
 def test_already_at_goal() -> None:
@@ -244,7 +244,7 @@ def test_singular_jacobian_ends_with_reason() -> None:
     hand = Hand(start, [M, M], CENTRE)
     task = sv.stereo_point_task(M, M, eta=1e-3)  # both "cameras" identical: depth unobservable
     res = sv.run_servo(task, hand.measure, hand.actuate, start)
-    assert res.status is sv.ServoStatus.SINGULAR_JACOBIAN and not res.converged
+    assert res.status is sv.ServoOutcome.SINGULAR_JACOBIAN and not res.converged
     assert "singular Jacobian at cycle 0" in res.reason and "condition number" in res.reason
     assert res.n_actuations == 0
     assert res.error is not None
@@ -259,7 +259,7 @@ def test_jacobian_pinv_hook_and_guard() -> None:
 
     task = sv.ServoTask("bad", dim_q=2, dim_c=2, jacobian_pinv=bad_pinv, q_star=np.zeros(2))
     res = sv.run_servo(task, lambda k: sv.Measurement(q=np.ones(2)), None, np.zeros(2))
-    assert res.status is sv.ServoStatus.SINGULAR_JACOBIAN and "1e+12" in res.reason
+    assert res.status is sv.ServoOutcome.SINGULAR_JACOBIAN and "1e+12" in res.reason
     assert len(calls) == 1
 
 
@@ -271,7 +271,7 @@ def test_principal_plane_state_ends_with_reason() -> None:
     res = sv.run_servo(
         task, lambda k: sv.Measurement(q=np.zeros(4), q_star=np.ones(4)), None, on_plane
     )
-    assert res.status is sv.ServoStatus.JACOBIAN_FAILED and "principal plane" in res.reason
+    assert res.status is sv.ServoOutcome.JACOBIAN_FAILED and "principal plane" in res.reason
 
 
 def test_measurement_exception_ends_with_its_reason() -> None:
@@ -284,7 +284,7 @@ def test_measurement_exception_ends_with_its_reason() -> None:
 
     task = sv.stereo_point_task(*stereo(), eta=1e-5)
     res = sv.run_servo(task, measure, hand.actuate, hand.P)
-    assert res.status is sv.ServoStatus.MEASUREMENT_FAILED and not res.converged
+    assert res.status is sv.ServoOutcome.MEASUREMENT_FAILED and not res.converged
     assert "cycle 3" in res.reason and "TimeoutError: hand tip not found" in res.reason
     assert isinstance(res.error, TimeoutError)
     assert res.n_actuations == 3 and len(res.cycles) == 3
@@ -298,7 +298,7 @@ def test_non_finite_measurement_ends() -> None:
         None,
         CENTRE,
     )
-    assert res.status is sv.ServoStatus.NON_FINITE and "non-finite Q at cycle 0" in res.reason
+    assert res.status is sv.ServoOutcome.NON_FINITE and "non-finite Q at cycle 0" in res.reason
 
 
 def test_wrong_measurement_shape_and_missing_goal() -> None:
@@ -306,9 +306,9 @@ def test_wrong_measurement_shape_and_missing_goal() -> None:
     res = sv.run_servo(
         task, lambda k: sv.Measurement(q=np.zeros(2), q_star=np.zeros(2)), None, CENTRE
     )
-    assert res.status is sv.ServoStatus.MEASUREMENT_FAILED and "expects (4,)" in res.reason
+    assert res.status is sv.ServoOutcome.MEASUREMENT_FAILED and "expects (4,)" in res.reason
     res = sv.run_servo(task, lambda k: sv.Measurement(q=np.zeros(4)), None, CENTRE)
-    assert res.status is sv.ServoStatus.MEASUREMENT_FAILED and "no Q*" in res.reason
+    assert res.status is sv.ServoOutcome.MEASUREMENT_FAILED and "no Q*" in res.reason
 
 
 def test_actuation_failure_ends() -> None:
@@ -318,7 +318,7 @@ def test_actuation_failure_ends() -> None:
         raise ConnectionError("arm driver did not answer")
 
     res = sv.run_servo(sv.stereo_point_task(*stereo()), hand.measure, actuate, hand.P)
-    assert res.status is sv.ServoStatus.ACTUATION_FAILED
+    assert res.status is sv.ServoOutcome.ACTUATION_FAILED
     assert "arm driver did not answer" in res.reason and res.n_actuations == 0
 
 
@@ -551,7 +551,7 @@ def test_servo_with_dlt_from_eight_corners() -> None:
         model.append(g.estimate_projection(corners, p).M)
     start = start_at(np.array([0.5, -0.5, 0.5]))
     res, hand = servo_point(start, model=model, true=stereo(), s=0.5, eta=1e-9, max_cycles=11)
-    assert res.status is sv.ServoStatus.MAX_CYCLES and res.n_actuations == 11
+    assert res.status is sv.ServoOutcome.MAX_CYCLES and res.n_actuations == 11
     assert np.all(np.abs(hand.P - CENTRE) < 1e-3)
 
 
@@ -572,5 +572,5 @@ def test_servo_balances_out_disturbed_head_unlike_look_and_move() -> None:
         start,
         stop_when=lambda rec: bool(np.all(np.abs(rec.state - CENTRE) < 4e-3)),
     )
-    assert res.status is sv.ServoStatus.STOPPED, res.reason
+    assert res.status is sv.ServoOutcome.STOPPED, res.reason
     assert np.all(np.abs(res.final_state - CENTRE) < 4e-3)

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from protocol.bus import Bus, BusConfig
 from protocol.keys import SERVICES, CellKeys, service_from_key
 
-log = logging.getLogger("vservo.launcher")
+log = logging.getLogger("vservo.launch.launcher")
 
 PR_SET_PDEATHSIG = 1
 
@@ -119,7 +119,7 @@ class CellLauncher:
         py = sys.executable
         common = ["--connect", self.endpoint, "--cell", self.cell]
         specs = [
-            ProcSpec("router", [py, "-m", "vservo.router", "--listen", self.endpoint]),
+            ProcSpec("router", [py, "-m", "vservo.launch.router", "--listen", self.endpoint]),
             ProcSpec(
                 "world",
                 [py, "-m", "sim_robot.world", *common, "--time-scale", str(self.time_scale)],
@@ -141,7 +141,7 @@ class CellLauncher:
                     [
                         py,
                         "-m",
-                        "vservo.recorder",
+                        "vservo.launch.recorder",
                         *common,
                         "--out",
                         os.path.join(self.run_dir, "recording.rrd"),

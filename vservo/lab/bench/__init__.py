@@ -9,6 +9,6 @@ bench_app = typer.Typer(no_args_is_help=True, help="Benchmarks: latency budgets,
 
 def register() -> typer.Typer:
     """Import the benchmark modules (each adds its commands to ``bench_app``)."""
-    from vservo.bench import latency, load  # noqa: F401
+    from vservo.lab.bench import latency, load  # noqa: F401
 
     return bench_app

@@ -45,10 +45,10 @@ from rich.table import Table
 
 from protocol.messages import HeadState, TruthState
 from vservo.cell import WORKING_SPACE
-from vservo.client import CommandRejected
 from vservo.errors import ConfigError
-from vservo.experiments import Lab
-from vservo.launcher import CellLauncher
+from vservo.lab.lab import Lab
+from vservo.launch.launcher import CellLauncher
+from vservo.runtime.client import CommandRejected
 
 # --------------------------------------------------------------------------- the paper
 

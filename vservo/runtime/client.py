@@ -37,7 +37,7 @@ from protocol.messages import (
     Stop,
 )
 from vservo.errors import VservoError
-from vservo.feed import Latest
+from vservo.runtime.feed import Latest
 
 
 class CommandRejected(VservoError):

@@ -23,12 +23,13 @@ from rich.table import Table
 from protocol.bus import Bus, BusConfig
 from protocol.keys import CellKeys
 from protocol.messages import SimControl, TruthState, vec3
-from vservo import calibration as calib
+from vservo import calib
 from vservo.cell import WORKING_SPACE
-from vservo.client import CellClient
-from vservo.evaluate import TruthHistory, project
-from vservo.geometry import Line, decompose, line_angle_deg, line_distance_at
-from vservo.launcher import CellLauncher
+from vservo.lab.truth import TruthHistory, project
+from vservo.launch.launcher import CellLauncher
+from vservo.runtime.client import CellClient
+from vservo.runtime.jobs import run_job
+from vservo.vs import Line, decompose, line_angle_deg, line_distance_at
 
 SERVO_START_OFFSET_M = (0.06, -0.12, 0.05)
 """Start place of the light-spot servo relative to the goal (the working-space centre)."""
@@ -222,16 +223,12 @@ def run_calibration_experiment(
     console = console or Console(stderr=True)
     os.makedirs(run_dir, exist_ok=True)
     results: dict[str, Any] = {"started": time.strftime("%FT%T%z"), "s": s, "rows": {}}
-    from vservo.cli import run_job
-
     with lab(run_dir, connect, cell, console=console) as lb:
         for n in samples:
             cal_path = os.path.join(run_dir, f"calibration_{n}.json")
             t0 = time.monotonic()
             lb.light_spot(None)
-            reply = run_job(
-                lb.bus, "calibrate", {"samples": n, "output": cal_path}, run_dir, total=None
-            )
+            reply = run_job(lb.bus, "calibrate", {"samples": n, "output": cal_path}, run_dir)
             row: dict[str, Any] = {
                 "calibrate_ok": reply.ok,
                 "message": reply.message,

@@ -12,10 +12,10 @@ reports negative stage times, the sign of a clock offset, instead of hiding them
 from __future__ import annotations
 
 import math
-import os
 import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from importlib import resources
 from typing import Any
 
 import numpy as np
@@ -41,8 +41,8 @@ wait for a fresh frame, and ``capture`` is producing the images."""
 PERCEPTION_TO_COMMAND = ("perception_to_command", "grab", "arm_accepted")
 """Capture to command accepted, motion excluded: the system's own reaction time."""
 
-BUDGET_FILE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
-                           "deploy", "budgets.toml")
+BUDGET_RESOURCE = "budgets.toml"
+"""The shipped budgets, package data of :mod:`vservo.cell` (found in an installed wheel too)."""
 
 
 def stage_times_ms(stamps: Mapping[str, float]) -> dict[str, float]:
@@ -66,23 +66,30 @@ class Budget:
     percentile: float
 
 
-def load_budgets(path: str = BUDGET_FILE) -> dict[str, Budget]:
+def load_budgets(path: str | None = None) -> dict[str, Budget]:
+    """Budgets from ``path``, or the shipped ones (:data:`BUDGET_RESOURCE`) when ``None``."""
+    where = path or f"vservo.cell/{BUDGET_RESOURCE}"
     try:
-        with open(path, "rb") as fh:
-            raw = tomllib.load(fh)
+        if path is None:
+            raw = tomllib.loads(resources.files("vservo.cell").joinpath(BUDGET_RESOURCE)
+                                .read_text(encoding="utf-8"))
+        else:
+            with open(path, "rb") as fh:
+                raw = tomllib.load(fh)
     except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise ConfigError(f"cannot read the budget file {path!r}: {exc}") from None
+        raise ConfigError(f"cannot read the budget file {where!r}: {exc}; pass an existing "
+                          "TOML file with [profile.NAME] tables") from None
     out = {}
     for name, prof in raw.get("profile", {}).items():
         out[name] = Budget(profile=name, description=str(prof.get("description", "")),
                            stages_ms={k: float(v) for k, v in prof.get("stages_ms", {}).items()},
                            percentile=float(prof.get("percentile", 99)))
     if not out:
-        raise ConfigError(f"{path!r} defines no [profile.*] table")
+        raise ConfigError(f"{where!r} defines no [profile.*] table")
     return out
 
 
-def get_budget(profile: str, path: str = BUDGET_FILE) -> Budget:
+def get_budget(profile: str, path: str | None = None) -> Budget:
     budgets = load_budgets(path)
     if profile not in budgets:
         raise ConfigError(f"unknown budget profile {profile!r}; valid: {', '.join(budgets)}")

@@ -1,7 +1,7 @@
 """``vservo bench load``: several cells on one router, extra viewers, a soak mode.
 
 N independent cells (``load0``, ``load1``, ...: each its own key space, world and five
-services) share ONE router: the first :class:`~vservo.launcher.CellLauncher` runs it, the
+services) share ONE router: the first :class:`~vservo.launch.launcher.CellLauncher` runs it, the
 others join it (``router=False``). Each cell is calibrated once (``calibrate``, 8 corner
 samples, matrices only: ``servo_spot`` needs nothing else) and then runs the stereo servo
 task, ``servo_spot``, in a loop from alternating start places for the whole run. K viewer
@@ -15,7 +15,7 @@ It prints per cell the servo cycle's p50/p99 (and each stage's, from the control
 ``report.json`` and ``cpu_mem.png`` to ``runs/<timestamp>-bench-load/``.
 
 * ``--sweep``: N in 1..3 and F in 5, 10, 20 within ``--time-budget-s``; prints which loads
-  hold the paper budget (``deploy/budgets.toml``, profile ``paper``) at p99, by two
+  hold the paper budget (``vservo/cell/budgets.toml``, profile ``paper``) at p99, by two
   criteria: the whole servo cycle within 0.5 s, and the cycle without its motion within
   the 0.2 s the budget leaves beside the motion's 0.3 s (perception, transport,
   computation, command: the part the load decides). Every configuration runs (what
@@ -27,7 +27,7 @@ It prints per cell the servo cycle's p50/p99 (and each stage's, from the control
   and the maximum, to show that no message queue grows without bound.
 
 A benchmark, not a test: its figures depend on the machine and on whatever else runs.
-``python -m vservo.bench.load --viewer ...`` is the viewer process (started by the bench).
+``python -m vservo.lab.bench.load --viewer ...`` is the viewer process (started by the bench).
 """
 
 from __future__ import annotations
@@ -55,8 +55,8 @@ from rich.table import Table
 from protocol.bus import Bus, BusConfig, RemoteError, RequestTimeout
 from protocol.keys import CellKeys
 from protocol.messages import Health, Ping, StereoFrame
-from vservo.bench import bench_app
 from vservo.errors import VservoError
+from vservo.lab.bench import bench_app
 
 # Wide tables also when the output goes to a file (rich would wrap them at 80 columns).
 console = Console(stderr=True, width=None if sys.stderr.isatty() else 150)
@@ -65,7 +65,7 @@ SWEEP_CELLS = (1, 2, 3)
 SWEEP_FPS = (5.0, 10.0, 20.0)
 DEFAULT_CYCLE_BUDGET_MS = 500.0
 DEFAULT_MOTION_BUDGET_MS = 300.0
-"""The paper profile's cycle and motion budgets, used when ``deploy/budgets.toml`` cannot
+"""The paper profile's cycle and motion budgets, used when ``vservo/cell/budgets.toml`` cannot
 be read."""
 START_OFFSETS_M = ((0.06, -0.12, 0.05), (-0.06, 0.12, -0.05))
 """Start places of the servo relative to the light spot, alternated job by job (both
@@ -152,7 +152,7 @@ def _hist_percentiles(hist: np.ndarray, pcts: Sequence[float]) -> dict[str, floa
 
 def _viewer_main(argv: Sequence[str]) -> int:
     """K viewer sessions on one cell's stereo stream until SIGTERM; stats to ``--out``."""
-    ap = argparse.ArgumentParser(prog="python -m vservo.bench.load --viewer")
+    ap = argparse.ArgumentParser(prog="python -m vservo.lab.bench.load --viewer")
     ap.add_argument("--viewer", action="store_true")
     ap.add_argument("--connect", required=True)
     ap.add_argument("--cell", required=True)
@@ -293,7 +293,7 @@ def _slope_per_min(t_s: np.ndarray, v: np.ndarray) -> float:
 
 @dataclass(frozen=True)
 class LoadBudget:
-    """What a load must hold, at p99, from the paper profile of ``deploy/budgets.toml``.
+    """What a load must hold, at p99, from the paper profile of ``vservo/cell/budgets.toml``.
 
     ``cycle_ms``: the whole servo cycle (0.5 s). ``overhead_ms``: the cycle without the
     motion (cycle - motion budget): what perception, the bus and the processes may cost.
@@ -311,7 +311,7 @@ class LoadBudget:
     @classmethod
     def paper(cls) -> LoadBudget:
         try:
-            from vservo.latency import get_budget
+            from vservo.cell.latency import get_budget
 
             st = get_budget("paper").stages_ms
         except (ImportError, VservoError):
@@ -353,7 +353,7 @@ def cycles_from_result(doc: dict[str, Any]) -> list[dict[str, float]]:
 
 class SpotScene:
     """The bench's hold on one cell: a client, and the light spot set through the
-    simulator's experiment-only control (as :class:`vservo.experiments.Lab` does).
+    simulator's experiment-only control (as :class:`vservo.lab.lab.Lab` does).
 
     It keeps only the newest ground-truth state, not a history as ``Lab`` does, so that
     the harness's own memory stays flat through a soak.
@@ -361,8 +361,8 @@ class SpotScene:
 
     def __init__(self, endpoint: str, cell: str) -> None:
         from protocol.messages import TruthState
-        from vservo.client import CellClient
-        from vservo.feed import Latest
+        from vservo.runtime.client import CellClient
+        from vservo.runtime.feed import Latest
 
         self.bus = Bus(BusConfig(connect=(endpoint,)), CellKeys(cell), "bench-load")
         try:
@@ -512,7 +512,7 @@ def validate(cells: int, viewers: int, fps: float, duration_s: float, sample_s: 
 def _calibrate(endpoint: str, cell: str, cal_path: str, run_dir: str) -> str:
     """Calibrate a cell (8 corner samples, projection matrices only); '' or the error."""
     with Bus(BusConfig(connect=(endpoint,)), CellKeys(cell), "bench-load") as bus:
-        from vservo.client import CellClient
+        from vservo.runtime.client import CellClient
 
         try:
             reply = CellClient(bus).job(
@@ -545,7 +545,7 @@ def run_config(
     cfg: LoadConfig, out_dir: str, cal_dir: str, budget: LoadBudget, label: str = ""
 ) -> dict[str, Any]:
     """Start N cells on one router, load them for ``cfg.duration_s``, stop, report."""
-    from vservo.launcher import CellLauncher, _die_with_parent, free_port
+    from vservo.launch.launcher import CellLauncher, _die_with_parent, free_port
 
     os.makedirs(out_dir, exist_ok=True)
     os.makedirs(cal_dir, exist_ok=True)
@@ -614,7 +614,7 @@ def run_config(
                         [
                             sys.executable,
                             "-m",
-                            "vservo.bench.load",
+                            "vservo.lab.bench.load",
                             "--viewer",
                             "--connect",
                             endpoint,
@@ -1194,4 +1194,4 @@ def print_sweep(results: list[dict[str, Any]], summary: dict[str, Any]) -> None:
 if __name__ == "__main__":
     if "--viewer" in sys.argv[1:]:
         sys.exit(_viewer_main(sys.argv[1:]))
-    sys.exit("usage: python -m vservo.bench.load --viewer ... (or: vservo bench load)")
+    sys.exit("usage: python -m vservo.lab.bench.load --viewer ... (or: vservo bench load)")

@@ -1,7 +1,7 @@
 """An embedded Zenoh router: a Python process in router mode, for one machine or a test.
 
 zenohd (or the ``eclipse/zenoh`` image in compose) does the same job with plugins (REST,
-storages) that vservo does not need. ``python -m vservo.router --listen tcp/127.0.0.1:7447``.
+storages) that vservo does not need. ``python -m vservo.launch.router --listen tcp/127.0.0.1:7447``.
 """
 
 from __future__ import annotations
@@ -17,11 +17,11 @@ import zenoh
 from protocol.bus import BusConfig
 from vservo.runtime import setup_logging
 
-log = logging.getLogger("vservo.router")
+log = logging.getLogger("vservo.launch.router")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m vservo.router", description=__doc__)
+    p = argparse.ArgumentParser(prog="python -m vservo.launch.router", description=__doc__)
     p.add_argument(
         "--listen", default="tcp/127.0.0.1:7447", help="endpoint(s) to listen on, comma separated"
     )

@@ -14,13 +14,13 @@ from typing import Annotated, Any, TypeVar
 
 import typer
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from protocol.bus import Bus, BusConfig, RemoteError, RequestTimeout
 from protocol.keys import SERVICES, CellKeys, service_from_key
-from protocol.messages import Health, Ping, ServoStatus
-from vservo.client import CellClient
+from protocol.messages import Health, Ping
+from vservo.cli.progress import run_job
+from vservo.runtime.rundir import make_run_dir
 
 app = typer.Typer(
     add_completion=False,
@@ -33,12 +33,6 @@ T = TypeVar("T")
 
 Connect = Annotated[str, typer.Option(help="router endpoint", envvar="VSERVO_CONNECT")]
 CellOpt = Annotated[str, typer.Option(help="cell name (key space)", envvar="VSERVO_CELL")]
-
-
-def _run_dir(base: str, tag: str) -> str:
-    d = os.path.join(base, time.strftime("%Y%m%d-%H%M%S") + f"-{tag}")
-    os.makedirs(d, exist_ok=True)
-    return d
 
 
 def _csv(value: str, cast: Callable[[str], T], flag: str, what: str) -> tuple[T, ...]:
@@ -62,9 +56,9 @@ def up(
     runs: Annotated[str, typer.Option(help="where run directories go")] = "runs",
 ) -> None:
     """Start the cell (router, world, five services, recorder) and stay up until Ctrl-C."""
-    from vservo.launcher import CellLauncher
+    from vservo.launch.launcher import CellLauncher
 
-    run_dir = _run_dir(runs, "up")
+    run_dir = make_run_dir(runs, "up")
     launcher = CellLauncher(run_dir, port=port, cell=cell, time_scale=time_scale, fps=fps)
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
@@ -193,26 +187,6 @@ def _parse_params(items: list[str]) -> dict[str, float | int | str | bool]:
     return out
 
 
-def run_job(bus: Bus, job: str, params: dict[str, Any], run_dir: str, total: int | None) -> Any:
-    """Run a controller job with a progress bar fed by its ServoStatus messages."""
-    client = CellClient(bus)
-    with Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("{task.fields[msg]}"),
-        TimeElapsedColumn(),
-        console=console,
-    ) as prog:
-        task = prog.add_task(job, total=total, msg="")
-
-        def on_status(st: ServoStatus) -> None:
-            prog.update(task, completed=st.cycle + (0 if st.done else 1), msg=st.message)
-
-        bus.subscribe(bus.keys.servo_status, ServoStatus, on_status, depth=256)
-        return client.job(job, params, run_dir=os.path.abspath(run_dir))
-
-
 @app.command()
 def run(
     job: Annotated[str, typer.Argument(help="job name: tour, grid")],
@@ -223,7 +197,7 @@ def run(
 ) -> None:
     """Run a controller job on a running cell."""
     params = _parse_params(param or [])
-    run_dir = _run_dir(runs, job)
+    run_dir = make_run_dir(runs, job)
     with _bus(connect, cell) as bus:
         try:
             reply = run_job(bus, job, params, run_dir, None)
@@ -262,7 +236,7 @@ def calibrate(
         total = samples
     if output:
         params["output"] = os.path.abspath(output)
-    run_dir = _run_dir(runs, "calibrate")
+    run_dir = make_run_dir(runs, "calibrate")
     with _bus(connect, cell) as bus:
         try:
             reply = run_job(bus, "calibrate", params, run_dir, total)
@@ -272,7 +246,7 @@ def calibrate(
     if not reply.ok:
         console.print(f"[red]calibration failed:[/] {reply.message}")
         raise typer.Exit(1)
-    from vservo import calibration as calib
+    from vservo import calib
 
     cal = calib.load(str(reply.summary["path"]))
     t = Table(title=f"calibration {reply.summary['path']}")
@@ -304,7 +278,7 @@ def demo(
     ] = True,
 ) -> None:
     """Start everything, tour the working space's corners and centre, report, stop."""
-    from vservo.demo import run_demo
+    from vservo.cli.demo import run_demo
 
     code = run_demo(
         runs=runs, time_scale=time_scale, port=port or None, console=console, calibrate=calibrate
@@ -317,7 +291,7 @@ app.add_typer(experiment_app, name="experiment")
 
 
 def _bench_app() -> typer.Typer:
-    from vservo.bench import register
+    from vservo.lab.bench import register
 
     return register()
 
@@ -334,14 +308,14 @@ def experiment_calibration(
     runs: str = "runs",
 ) -> None:
     """Calibrate with 8, 45, 225 samples; compare with the true cameras; servo to a spot."""
-    from vservo.experiments import run_calibration_experiment
+    from vservo.lab.lab import run_calibration_experiment
 
     counts = _csv(samples, int, "--samples", "integers like 8,45,225")
     if not counts or any(n not in (8, 45, 225) for n in counts):
         raise typer.BadParameter("--samples: each count must be 8, 45 or 225")
     if not 0 < s <= 2:
         raise typer.BadParameter(f"--s must be in (0, 2], got {s}")
-    run_dir = _run_dir(runs, "experiment-calibration")
+    run_dir = make_run_dir(runs, "experiment-calibration")
     res = run_calibration_experiment(run_dir, counts, connect or None, cell, s, console)
     console.print(f"results: {run_dir}/calibration_experiment.md (.json, .png)")
     ok = all(r.get("calibrate_ok") and r.get("servo", {}).get("ok") for r in res["rows"].values())
@@ -383,7 +357,7 @@ def _section10(
     render_samples: int = 4,
     title: str = "",
 ) -> None:
-    from vservo import section10 as s10
+    from vservo.lab import section10 as s10
 
     if isinstance(variants, str):
         if variants not in s10.VARIANTS:
@@ -406,7 +380,7 @@ def _section10(
     except s10.Section10Error as exc:
         console.print(f"[red]refused before anything moved:[/] {exc}")
         raise typer.Exit(2) from None
-    run_dir = _run_dir(runs, name)
+    run_dir = make_run_dir(runs, name)
     try:
         title = title or s10.TABLES[name][0] if name in s10.TABLES else title
         res = s10.run_rows(name, rows, cfg, run_dir, console, title=title)
@@ -435,7 +409,7 @@ def experiment_table1(
     docs: Docs = "",
 ) -> None:
     """Table 1: calibrations with 225, 45, 8 samples; s = 0.5; 11 cycles; final error."""
-    from vservo import section10 as s10
+    from vservo.lab import section10 as s10
 
     counts = _csv(samples, int, "--samples", "integers like 225,45,8")
     if cycles < 1:
@@ -468,7 +442,7 @@ def experiment_table2(
     docs: Docs = "",
 ) -> None:
     """Table 2: s = 0.5, 0.7, 1.0; cycles until < 2 mm; final error; oversteering."""
-    from vservo import section10 as s10
+    from vservo.lab import section10 as s10
 
     fs = _csv(factors, float, "--factors", "numbers like 0.5,0.7,1.0")
     rows = s10.table2_rows(
@@ -501,7 +475,7 @@ def experiment_table3(
     docs: Docs = "",
 ) -> None:
     """Table 3: head disturbed after calibration (the paper's six rows); look-and-move."""
-    from vservo import section10 as s10
+    from vservo.lab import section10 as s10
 
     rows = s10.table3_rows(
         s=s, samples=samples, stop_mm=stop_mm, eta=eta, max_cycles=max_cycles, eta_mm=eta_mm
@@ -541,7 +515,7 @@ def experiment_servo(
     docs: Docs = "",
 ) -> None:
     """Any row: disturbance, s, samples, eta, options, trials; e.g. --pan-deg 7 --s 0.6."""
-    from vservo import section10 as s10
+    from vservo.lab import section10 as s10
 
     d = s10.Disturbance(pan_deg, tilt_deg, focal_delta_mm)
     if adaptive_law not in ("approach", "visp"):

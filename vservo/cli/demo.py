@@ -12,11 +12,11 @@ from typing import Any
 from rich.console import Console
 from rich.table import Table
 
-from vservo import __version__
-from vservo import calibration as calib
-from vservo.evaluate import LatencyProbe, evaluate_samples
-from vservo.experiments import Lab, evaluate_calibration, servo_to_spot
-from vservo.launcher import CellLauncher
+from vservo import __version__, calib
+from vservo.cli.progress import run_job
+from vservo.lab.lab import Lab, evaluate_calibration, servo_to_spot
+from vservo.lab.truth import LatencyProbe, evaluate_samples
+from vservo.launch.launcher import CellLauncher
 
 
 def _fmt(s: dict[str, Any], unit: str) -> str:
@@ -65,8 +65,6 @@ def run_demo(
             f"cell up on {launcher.endpoint} in {report['startup_s']} s;"
             f" processes: {', '.join(launcher.procs)}"
         )
-        from vservo.cli import run_job
-
         lb = Lab(launcher.endpoint, launcher.cell, run_dir)
         try:
             latency = LatencyProbe(lb.bus)

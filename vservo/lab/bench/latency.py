@@ -2,7 +2,7 @@
 
 Runs the stereo servo task of Section 10 (hand tip onto the light spot, stacked Jacobian)
 from seeded random start places until ``--cycles`` cycles are collected, and reports per
-stage p50, p95, p99 and max beside the profile's budget (deploy/budgets.toml), within or
+stage p50, p95, p99 and max beside the profile's budget (vservo/cell/budgets.toml), within or
 over; writes JSON, a PNG of the stacked stage times per cycle, and a Rerun recording of the
 stage times as time series.
 """
@@ -20,9 +20,9 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from vservo.bench import bench_app
 from vservo.cell import WORKING_SPACE
-from vservo.latency import STAGES, StageRow, check, get_budget, rows_json
+from vservo.cell.latency import STAGES, StageRow, check, get_budget, rows_json
+from vservo.lab.bench import bench_app
 
 console = Console(stderr=True)
 
@@ -123,7 +123,7 @@ def latency(
     if cycles < 1:
         raise typer.BadParameter("--cycles must be >= 1")
     budget = get_budget(profile)
-    from vservo.experiments import lab as make_lab
+    from vservo.lab.lab import lab as make_lab
 
     run_dir = os.path.join(runs, time.strftime("%Y%m%d-%H%M%S") + f"-bench-latency-{profile}")
     os.makedirs(run_dir, exist_ok=True)

@@ -6,7 +6,7 @@ controller's cycles, on a ``time`` timeline (capture stamps) and a ``cycle`` tim
 (the controller's cycle or stop number). Images are JPEG-compressed and rate-limited
 (``--image-hz``), so an hour of recording stays small; features and states are all kept.
 
-``python -m vservo.recorder --connect tcp/127.0.0.1:7447 --out run.rrd``;
+``python -m vservo.launch.recorder --connect tcp/127.0.0.1:7447 --out run.rrd``;
 open with ``rerun run.rrd``.
 """
 
@@ -35,7 +35,7 @@ from protocol.messages import (
 )
 from vservo.runtime import base_parser, setup_logging
 
-log = logging.getLogger("vservo.recorder")
+log = logging.getLogger("vservo.launch.recorder")
 
 CAMS = ("left", "right")
 COLOURS = {"hand_tip": (255, 64, 32), "light_spot": (40, 220, 255)}
@@ -216,7 +216,7 @@ class Recorder:
 
 def main(argv: Sequence[str] | None = None) -> int:
     p = base_parser("recorder", "Record a cell to a Rerun file.")
-    p.prog = "python -m vservo.recorder"
+    p.prog = "python -m vservo.launch.recorder"
     p.add_argument("--out", default="recording.rrd")
     p.add_argument("--image-hz", type=float, default=4.0)
     args: argparse.Namespace = p.parse_args(argv)

@@ -33,7 +33,7 @@ import numpy as np
 import numpy.typing as npt
 
 from vservo.errors import ConfigError, ServoError, SingularJacobianError, VservoError
-from vservo.geometry import (
+from vservo.vs.geometry import (
     DEFAULT_MAX_CONDITION,
     FloatArray,
     condition_number,
@@ -52,8 +52,8 @@ __all__ = [
     "JacobianFn",
     "Measurement",
     "MeasurementFn",
+    "ServoOutcome",
     "ServoResult",
-    "ServoStatus",
     "ServoTask",
     "StateVector",
     "TransitionFn",
@@ -206,7 +206,7 @@ class ServoTask:
         eta: stop threshold on ``||Q* - Q||`` in units of Q.
         max_cycles: most actuations; one more measurement judges the result.
         jacobian: S_v -> (m, n) image Jacobian; its pseudo-inverse is taken by
-            :func:`vservo.geometry.pinv` (eq. 12, or the inverse when square).
+            :func:`vservo.vs.pinv` (eq. 12, or the inverse when square).
         jacobian_pinv: S_v -> (n, m) pseudo-inverse, used directly if given (and Broyden off).
         q_star: default Q* (m,) for measurements that do not carry one (e.g. image centre).
         transition: f_ts of eq. (1); applied only when ``run_servo`` gets ``actuate=None``.
@@ -352,7 +352,7 @@ class CycleRecord:
     jacobian_note: str = ""
 
 
-class ServoStatus(StrEnum):
+class ServoOutcome(StrEnum):
     """Why a servo run ended."""
 
     CONVERGED = "converged"  # ||Q* - Q|| <= eta
@@ -384,7 +384,7 @@ class ServoResult:
     """
 
     task: str
-    status: ServoStatus
+    status: ServoOutcome
     converged: bool
     reason: str
     final_state: FloatArray
@@ -397,7 +397,7 @@ class ServoResult:
     @property
     def ok(self) -> bool:
         """Converged, or stopped by the caller's predicate (its own success criterion)."""
-        return self.status in (ServoStatus.CONVERGED, ServoStatus.STOPPED)
+        return self.status in (ServoOutcome.CONVERGED, ServoOutcome.STOPPED)
 
     @property
     def error_norms(self) -> FloatArray:
@@ -473,7 +473,7 @@ def run_servo(
     At most ``task.max_cycles`` controls are applied; the measurement after the last one
     decides between CONVERGED and MAX_CYCLES. Nothing here raises for a failed servo: a
     non-finite Q, a singular Jacobian, an exception from ``measure`` or ``actuate`` end the
-    run with ``converged=False`` and a reason naming the cause (see :class:`ServoStatus`).
+    run with ``converged=False`` and a reason naming the cause (see :class:`ServoOutcome`).
 
     Args:
         task: what to servo.
@@ -500,11 +500,11 @@ def run_servo(
         if on_cycle is not None:
             on_cycle(rec)
 
-    def finish(status: ServoStatus, reason: str, exc: Exception | None = None) -> ServoResult:
+    def finish(status: ServoOutcome, reason: str, exc: Exception | None = None) -> ServoResult:
         return ServoResult(
             task=task.name,
             status=status,
-            converged=status is ServoStatus.CONVERGED,
+            converged=status is ServoOutcome.CONVERGED,
             reason=f"{task.name}: {reason}",
             final_state=state,
             cycles=tuple(records),
@@ -530,14 +530,14 @@ def run_servo(
                 )
         except Exception as exc:
             return finish(
-                ServoStatus.MEASUREMENT_FAILED,
+                ServoOutcome.MEASUREMENT_FAILED,
                 f"measurement failed at cycle {cycle}: {_describe(exc)}",
                 exc,
             )
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(q_star))):
             which = "Q" if not np.all(np.isfinite(q)) else "Q*"
             return finish(
-                ServoStatus.NON_FINITE,
+                ServoOutcome.NON_FINITE,
                 f"non-finite {which} at cycle {cycle}: Q = {q}, Q* = {q_star}",
             )
         err = float(np.linalg.norm(q_star - q))
@@ -571,21 +571,21 @@ def run_servo(
         if not err > task.eta:
             emit(base)
             return finish(
-                ServoStatus.CONVERGED,
+                ServoOutcome.CONVERGED,
                 f"converged at cycle {cycle}: ||Q*-Q|| = {err:.4g} <= eta = {task.eta:g} "
                 f"after {n_act} actuation(s)",
             )
 
-        terminal: tuple[ServoStatus, str] | None = None
+        terminal: tuple[ServoOutcome, str] | None = None
         if cycle == task.max_cycles:
             terminal = (
-                ServoStatus.MAX_CYCLES,
+                ServoOutcome.MAX_CYCLES,
                 f"max_cycles = {task.max_cycles} reached without convergence: "
                 f"||Q*-Q|| = {err:.4g} > eta = {task.eta:g}",
             )
         elif task.divergence_ratio is not None and err > task.divergence_ratio * err0:
             terminal = (
-                ServoStatus.DIVERGED,
+                ServoOutcome.DIVERGED,
                 f"diverging at cycle {cycle}: ||Q*-Q|| = {err:.4g} exceeds "
                 f"{task.divergence_ratio:g} x the initial {err0:.4g} (servoing factor "
                 f"s = {task.gain(err):g} too large, or a wrong Jacobian)",
@@ -593,7 +593,7 @@ def run_servo(
         if terminal is not None:
             emit(base)
             if stop_when is not None and stop_when(base):
-                return finish(ServoStatus.STOPPED, f"stop_when held at cycle {cycle}")
+                return finish(ServoOutcome.STOPPED, f"stop_when held at cycle {cycle}")
             return finish(*terminal)
 
         # --- f_ct
@@ -608,14 +608,14 @@ def run_servo(
         except SingularJacobianError as exc:
             emit(base)
             return finish(
-                ServoStatus.SINGULAR_JACOBIAN,
+                ServoOutcome.SINGULAR_JACOBIAN,
                 f"singular Jacobian at cycle {cycle} (state {state}): {exc}",
                 exc,
             )
         except (VservoError, np.linalg.LinAlgError) as exc:
             emit(base)
             return finish(
-                ServoStatus.JACOBIAN_FAILED,
+                ServoOutcome.JACOBIAN_FAILED,
                 f"Jacobian unavailable at cycle {cycle} (state {state}): {_describe(exc)}",
                 exc,
             )
@@ -623,12 +623,12 @@ def run_servo(
         control = control_law(J_pinv, q, q_star, gain, task.eta)
         if not np.all(np.isfinite(control)):
             emit(replace(base, gain=gain))
-            return finish(ServoStatus.NON_FINITE, f"non-finite control C = {control} at {cycle}")
+            return finish(ServoOutcome.NON_FINITE, f"non-finite control C = {control} at {cycle}")
 
         rec = replace(base, control=control, gain=gain, applied=True)
         if stop_when is not None and stop_when(rec):
             emit(replace(rec, applied=False))
-            return finish(ServoStatus.STOPPED, f"stop_when held at cycle {cycle}")
+            return finish(ServoOutcome.STOPPED, f"stop_when held at cycle {cycle}")
         emit(rec)
 
         # --- f_ts / the real motion
@@ -638,20 +638,20 @@ def run_servo(
             new_vec = _vec(new_state)
         except Exception as exc:
             return finish(
-                ServoStatus.ACTUATION_FAILED,
+                ServoOutcome.ACTUATION_FAILED,
                 f"actuation failed at cycle {cycle} (C = {control}): {_describe(exc)}",
                 exc,
             )
         n_act += 1
         if new_vec.shape != state.shape:
             return finish(
-                ServoStatus.ACTUATION_FAILED,
+                ServoOutcome.ACTUATION_FAILED,
                 f"actuation at cycle {cycle} returned a state of shape {new_vec.shape}, "
                 f"expected {state.shape}",
             )
         if not np.all(np.isfinite(new_vec)):
             state = new_vec
-            return finish(ServoStatus.NON_FINITE, f"actuate returned a non-finite state {new_vec}")
+            return finish(ServoOutcome.NON_FINITE, f"actuate returned a non-finite state {new_vec}")
         state = new_vec
 
     raise AssertionError("unreachable: the last cycle always finishes")  # pragma: no cover
