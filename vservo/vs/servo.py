@@ -46,6 +46,7 @@ from vservo.vs.geometry import (
 
 __all__ = [
     "AdaptiveGain",
+    "ApproachGain",
     "BroydenConfig",
     "ControlFn",
     "CycleRecord",
@@ -154,6 +155,34 @@ class AdaptiveGain:
             self.gain_at_zero
             if a == 0.0
             else a * math.exp(-self.slope_at_zero * x / a) + self.gain_at_infinity
+        )
+        return min(lam, self.max_gain)
+
+
+@dataclass(frozen=True)
+class ApproachGain(AdaptiveGain):
+    """The servo factor the other way round: ``gain_at_infinity`` far from the goal, falling
+    to ``gain_at_zero`` near it, ``lambda(x) = g_inf - (g_inf - g_0) exp(-l0' x / (g_inf -
+    g_0))`` (``l0'`` = ``slope_at_zero``, the rise at x = 0).
+
+    Far away big steps save cycles (the Broyden update corrects the Jacobian after the first
+    of them); near the goal a small factor averages the detection noise over cycles, where a
+    large one passes it on to the hand almost entirely.
+    """
+
+    def __post_init__(self) -> None:
+        vals = (self.gain_at_zero, self.gain_at_infinity, self.slope_at_zero, self.max_gain)
+        if not all(math.isfinite(v) for v in vals):
+            raise ConfigError(f"approach gain parameters must be finite, got {vals}")
+        if not 0.0 < self.gain_at_zero <= self.gain_at_infinity:
+            raise ConfigError("approach gain: need 0 < gain_at_zero <= gain_at_infinity")
+        if self.slope_at_zero < 0.0 or not self.max_gain > 0.0:
+            raise ConfigError("approach gain: slope_at_zero >= 0 and max_gain > 0")
+
+    def __call__(self, x: float) -> float:
+        a = self.gain_at_infinity - self.gain_at_zero
+        lam = self.gain_at_zero if a == 0.0 else (
+            self.gain_at_infinity - a * math.exp(-self.slope_at_zero * x / a)
         )
         return min(lam, self.max_gain)
 
