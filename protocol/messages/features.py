@@ -1,0 +1,56 @@
+"""Image measurements: points found in each camera and the requests for them."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import msgspec
+from msgspec import Meta
+
+from protocol.messages.base import (
+    Header,
+    Message,
+    Name,
+    NonNeg,
+    Text,
+)
+
+
+class PointFeature(Message, kw_only=True):
+    """One point measured in one image (``camera`` 0 = left, 1 = right)."""
+
+    kind: Name
+    """e.g. "hand_tip", "light_spot"; later phases add their own kinds."""
+    camera: Annotated[int, Meta(ge=0, le=7)]
+    found: bool
+    x_px: float = 0.0
+    y_px: float = 0.0
+    confidence: Annotated[float, Meta(ge=0, le=1)] = 0.0
+    reason: Text = ""
+    """Why not found, or how the point was obtained."""
+
+
+class Features(Message, kw_only=True):
+    header: Header
+    frame_seq: NonNeg
+    capture_ns: NonNeg
+    points: Annotated[list[PointFeature], Meta(max_length=256)] = []
+    scalars: dict[Name, float] = {}
+    """Named scalar measurements (finger thickness, tilt, ...), for later phases."""
+
+    def get(self, kind: str, camera: int) -> PointFeature | None:
+        for p in self.points:
+            if p.kind == kind and p.camera == camera:
+                return p
+        return None
+
+
+class MeasureRequest(Message, kw_only=True):
+    """Ask the features service to measure on a frame captured after ``not_before_ns``."""
+
+    header: Header
+    not_before_ns: NonNeg = 0
+    kinds: Annotated[list[Name], Meta(max_length=32)] = msgspec.field(
+        default_factory=lambda: ["hand_tip"]
+    )
+    timeout_s: Annotated[float, Meta(gt=0, le=60)] = 3.0
