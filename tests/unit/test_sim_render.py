@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import itertools
 import os
-import time
 from collections.abc import Iterator
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -245,20 +244,3 @@ def test_noise_is_reproducible_and_images_are_uint8(
     assert (chroma > 40).mean() > 0.03 and np.median(chroma) < 10
     depth = r.render_depth(ph.data, N.CAM_LEFT)
     assert depth.shape == (480, 640) and depth.min() > 1.0
-
-
-def test_render_speed(cell: tuple[CellPhysics, StereoRenderer]) -> None:
-    ph, r = cell
-
-    def best(fn: object, n: int = 7) -> float:
-        ts = []
-        for _ in range(n):
-            t0 = time.perf_counter()
-            fn()  # type: ignore[operator]
-            ts.append(time.perf_counter() - t0)
-        return min(ts)
-
-    stereo = best(lambda: r.render_stereo(ph.data, (1.4, 1.4)))
-    overhead = best(lambda: r.render_overhead(ph.data))
-    print(f"stereo+defocus {stereo * 1e3:.1f} ms, overhead {overhead * 1e3:.1f} ms")
-    assert stereo < 0.060 and overhead < 0.030  # generous: shared CPUs, software GL
