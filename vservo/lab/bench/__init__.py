@@ -1,14 +1,7 @@
-"""Benchmarks: commands that print medians and ratios measured in one run (not tests)."""
+"""Benchmarks: runs that measure medians and ratios in one go (not tests).
 
-from __future__ import annotations
-
-import typer
-
-bench_app = typer.Typer(no_args_is_help=True, help="Benchmarks: latency budgets, load, soak.")
-
-
-def register() -> typer.Typer:
-    """Import the benchmark modules (each adds its commands to ``bench_app``)."""
-    from vservo.lab.bench import latency, load  # noqa: F401
-
-    return bench_app
+:mod:`.latency`: the servo cycle split by stage against a budget profile. :mod:`.load`:
+several cells on one router, extra viewers, memory over time (a package). Each exposes plain
+functions that return what they measured; ``vservo bench`` (:mod:`vservo.cli.bench`) runs and
+prints them.
+"""
