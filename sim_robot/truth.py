@@ -28,6 +28,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from vservo.vs import project as vs_project
+
 # MuJoCo camera frame (x right, y up, z backwards) -> OpenCV camera frame (x right, y down,
 # z forward).
 _MJ_TO_CV = np.diag([1.0, -1.0, -1.0])
@@ -113,8 +115,8 @@ def camera_matrices(model: mujoco.MjModel, data: mujoco.MjData, cam_name: str) -
 
 
 def project(P: np.ndarray, X: np.ndarray) -> np.ndarray:
-    """Project base-frame points X (N, 3) (or (3,)) with P (3, 4) to pixels (N, 2)."""
-    X = np.atleast_2d(np.asarray(X, dtype=float))
-    Xh = np.hstack([X, np.ones((X.shape[0], 1))])
-    x = Xh @ np.asarray(P, dtype=float).T
-    return x[:, :2] / x[:, 2:3]
+    """Project base-frame points X (N, 3) (or (3,)) with P (3, 4) to pixels (N, 2).
+
+    The maths is :func:`vservo.vs.project` (which gives (2,) for a (3,) point); this keeps
+    the (N, 2) shape for tests/unit/test_sim_render.py, which indexes ``[0]``."""
+    return vs_project(P, np.atleast_2d(np.asarray(X, dtype=float)))

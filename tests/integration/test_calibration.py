@@ -13,7 +13,8 @@ from protocol.messages import Calibrated
 from tests.conftest import CellHandle
 from vservo import calib
 from vservo.cell import WORKING_SPACE
-from vservo.lab.lab import Lab, evaluate_calibration, servo_to_spot
+from vservo.lab.calibration_exp import evaluate_calibration, servo_to_spot
+from vservo.lab.lab import Lab
 from vservo.runtime.feed import Latest
 
 pytestmark = pytest.mark.integration

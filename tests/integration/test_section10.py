@@ -16,6 +16,7 @@ from rich.console import Console
 from tests.conftest import CellHandle, start_cell
 from vservo.lab import section10 as s10
 from vservo.lab.lab import Lab
+from vservo.lab.section10 import runner as s10_runner
 
 pytestmark = pytest.mark.integration
 
@@ -138,7 +139,7 @@ def test_bad_parameters_are_refused_before_anything_moves(
     def no_cell(*_a: object, **_k: object) -> None:
         raise AssertionError("a cell was started for refused parameters")
 
-    monkeypatch.setattr(s10, "CellLauncher", no_cell)
+    monkeypatch.setattr(s10_runner, "CellLauncher", no_cell)
     with pytest.raises(s10.Section10Error, match=match):
         s10.run_rows("t", rows, cfg, str(tmp_path), Console(quiet=True))
     assert not os.path.exists(tmp_path / "t.json")

@@ -17,13 +17,7 @@ import numpy as np
 
 from protocol.bus import Bus
 from protocol.messages import Features, TruthState
-
-
-def project(P: np.ndarray, X: np.ndarray) -> np.ndarray:
-    """Pixels (N, 2) of base-frame points ``X`` (N, 3) through a 3x4 ``P``."""
-    Xh = np.hstack([np.atleast_2d(X), np.ones((np.atleast_2d(X).shape[0], 1))])
-    x = Xh @ P.T
-    return x[:, :2] / x[:, 2:3]
+from vservo.vs import project
 
 
 class TruthHistory:
@@ -135,7 +129,7 @@ def evaluate_samples(samples: list[dict[str, Any]], truth: TruthHistory) -> dict
         }
         for cam, side in enumerate(("left", "right")):
             d = s[side]
-            uv = project(camera_P(t, cam), p_true)[0]
+            uv = project(camera_P(t, cam), p_true)
             row[f"{side}_true_px"] = uv.tolist()
             if d["found"]:
                 e = float(np.hypot(d["x_px"] - uv[0], d["y_px"] - uv[1]))

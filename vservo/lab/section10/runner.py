@@ -1,0 +1,190 @@
+"""Running a table on a cell: preflight, start (or join) the cell, calibrate once per
+sample count at the nominal head, every row's trials, partial results saved as they come."""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Sequence
+from dataclasses import asdict
+from typing import Any
+
+import numpy as np
+from rich.console import Console
+
+from vservo.lab.lab import Lab
+from vservo.lab.section10.config import (
+    GOAL_BASE_M,
+    MIN_START_DISTANCE_M,
+    OVERSTEER_COUPLING,
+    OVERSTEER_NOISE_MM,
+    BenchConfig,
+    Row,
+    Section10Error,
+)
+from vservo.lab.section10.report import cycles_text, save_json, tri_text
+from vservo.lab.section10.stats import summarize
+from vservo.lab.section10.trials import Bench
+from vservo.lab.section10.views import preflight
+from vservo.launch.launcher import CellLauncher
+from vservo.runtime.rundir import stamp_iso
+
+__all__ = ["cell_env", "run_rows"]
+
+
+def run_rows(
+    name: str,
+    rows: Sequence[Row],
+    cfg: BenchConfig,
+    run_dir: str,
+    console: Console | None = None,
+    title: str = "",
+    lab: Lab | None = None,
+) -> dict[str, Any]:
+    """Validate, start a cell (or use ``lab``'s), calibrate once per sample count at the
+    nominal head, run every row's trials; everything refusable is refused first."""
+    console = console or Console(stderr=True)
+    camera, views, starts, refused = preflight(rows, cfg)
+    os.makedirs(run_dir, exist_ok=True)
+    t_start = time.monotonic()
+    result: dict[str, Any] = {
+        "experiment": name,
+        "title": title,
+        "started": stamp_iso(),
+        "config": {
+            **{k: v for k, v in asdict(cfg).items() if k != "variants"},
+            "camera": camera,
+            "variants": [asdict(v) | {"label": v.label} for v in cfg.variants],
+            "goal_base_m": GOAL_BASE_M.tolist(),
+            "min_start_distance_mm": MIN_START_DISTANCE_M * 1e3,
+            "oversteer_noise_mm": OVERSTEER_NOISE_MM,
+            "oversteer_coupling": OVERSTEER_COUPLING,
+            "start_draws_refused_for_view": refused,
+        },
+        "geometry": {k: v.summary() for k, v in views.items()},
+        "start_places_base_m": starts.tolist(),
+        "rows": [],
+    }
+    if lab is not None:
+        _run_on(lab, name, rows, cfg, camera, starts, result, run_dir, console)
+    else:
+        launcher = CellLauncher(
+            run_dir,
+            time_scale=cfg.time_scale,
+            fps=0.0,  # no stream: every frame used is captured on request
+            record=cfg.record,
+            extra_env=cell_env(camera, cfg.render_samples),
+            service_args={"image_server": ["--noise-sigma", str(cfg.noise_sigma)]},
+        )
+        with console.status(f"starting the cell ({camera} cameras) ..."):
+            launcher.start()
+        lb = Lab(launcher.endpoint, launcher.cell, run_dir)
+        try:
+            _run_on(lb, name, rows, cfg, camera, starts, result, run_dir, console)
+        finally:
+            lb.close()
+            launcher.stop()
+    result["finished"] = stamp_iso()
+    result["wall_s"] = round(time.monotonic() - t_start, 1)
+    save_json(result, run_dir, name)
+    return result
+
+
+def cell_env(camera: str, render_samples: int) -> dict[str, str]:
+    """The environment that gives a launched cell these cameras and this anti-aliasing."""
+    return {"VSERVO_CAMERA": camera, "VSERVO_RENDER_SAMPLES": str(render_samples)}
+
+
+def _run_on(
+    lb: Lab,
+    name: str,
+    rows: Sequence[Row],
+    cfg: BenchConfig,
+    camera: str,
+    starts: np.ndarray,
+    result: dict[str, Any],
+    run_dir: str,
+    console: Console,
+) -> None:
+    from sim_robot.scene import camera_profile
+
+    spec = camera_profile(camera)
+    frame = lb.client.capture()
+    if (frame.left.width, frame.left.height) != (spec.width_px, spec.height_px):
+        raise Section10Error(
+            f"the cell's cameras give {frame.left.width} x {frame.left.height} images, the "
+            f"{camera!r} profile {spec.width_px} x {spec.height_px}: start the cell with "
+            f"VSERVO_CAMERA={camera}"
+        )
+    bench = Bench(lb, run_dir, console)
+    result["nominal_head"] = {k: getattr(bench.head0, k) for k in bench.head0.__struct_fields__}
+    for n in sorted({r.samples for r in rows}, reverse=True):
+        bench.calibrate(n)
+    result["calibrations"] = {str(k): v for k, v in bench.calibrations.items()}
+    for ri, row in enumerate(rows):
+        result["rows"].append(_run_row(bench, ri, row, cfg, starts, console))
+        save_json(result, run_dir, name)  # partial results survive an interruption
+
+
+def _run_row(
+    bench: Bench,
+    ri: int,
+    row: Row,
+    cfg: BenchConfig,
+    starts: np.ndarray,
+    console: Console,
+) -> dict[str, Any]:
+    cal = bench.calibrations[row.samples]["path"]
+    t0 = time.monotonic()
+    head = bench.disturb(row.disturbance) if not row.disturbance.none else bench.head0
+    bench.lb.light_spot(GOAL_BASE_M)
+    out: dict[str, Any] = {
+        "key": row.key,
+        "samples": row.samples,
+        "disturbance": asdict(row.disturbance),
+        "spec": asdict(row.spec),
+        "paper": row.paper,
+        "head": {k: getattr(head, k) for k in head.__struct_fields__},
+        "variants": {},
+    }
+    try:
+        if cfg.look_and_move:
+            out["look_and_move"] = bench.look_and_move(cal, starts[0], f"r{ri}-look_and_move")
+        for v in cfg.variants:
+            trials = []
+            for i, p in enumerate(starts):
+                tr = bench.trial(cal, row.spec, v, p, f"r{ri}-{v.name}-{i:03d}")
+                trials.append(tr)
+                console.print(f"  {row.key} [{v.name}] trial {i}: {_trial_text(tr)}")
+            out["variants"][v.name] = {
+                "label": v.label,
+                "summary": summarize(trials),
+                "trials": trials,
+            }
+    finally:
+        if not row.disturbance.none:
+            bench.restore()
+    out["wall_s"] = round(time.monotonic() - t0, 1)
+    console.print(_row_text(out))
+    return out
+
+
+def _trial_text(t: dict[str, Any]) -> str:
+    if not t["success"]:
+        return f"[red]failed[/]: {t['cause'][:160]}"
+    e = t["stop_error_mm"]
+    return (
+        f"{t['stop_cycle']} cycles, ({abs(e[0]):.2f}, {abs(e[1]):.2f}, {abs(e[2]):.2f}) mm"
+        f" [{t['wall_s']:.1f} s]"
+    )
+
+
+def _row_text(r: dict[str, Any]) -> str:
+    parts = [f"[bold]{r['key']}[/]"]
+    for name, v in r["variants"].items():
+        s = v["summary"]
+        parts.append(
+            f"{name}: {s['successes']}/{s['trials']} ok, cycles {cycles_text(s['cycles'])}, "
+            f"error median {tri_text(s['error_mm'], 'median')} max {tri_text(s['error_mm'], 'max')}"
+        )
+    return " | ".join(parts)

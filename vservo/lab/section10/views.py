@@ -1,0 +1,220 @@
+"""What the disturbed cameras see, from the scene model (ground truth, experiment side),
+and everything checked before anything moves: parameters, cameras, start places."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from vservo.cell import WORKING_SPACE
+from vservo.lab.section10.config import (
+    GOAL_BASE_M,
+    MIN_START_DISTANCE_M,
+    VIEW_MARGIN_PX,
+    BenchConfig,
+    Disturbance,
+    Row,
+    Section10Error,
+    validate,
+)
+from vservo.vs import project
+
+__all__ = [
+    "ViewGeometry",
+    "check_views",
+    "hand_points",
+    "pick_camera",
+    "preflight",
+    "start_places",
+    "view_geometry",
+]
+
+
+@dataclass
+class ViewGeometry:
+    """What the disturbed cameras see (from the scene model: ground truth, experiment side)."""
+
+    camera: str
+    disturbance: Disturbance
+    width_px: int
+    height_px: int
+    focal_px: float
+    mm_per_px_at_goal: float
+    half_fov_deg: tuple[float, float]
+    goal_px: list[list[float]]
+    goal_off_axis_deg: list[float]
+    goal_margin_px: float
+    workspace_off_axis_deg: float
+    """Largest angle of the working space's corners (hand included) from either axis."""
+    workspace_in_view: bool
+    P: list[np.ndarray] = field(repr=False, default_factory=list)
+
+    def hand_margin_px(self, p: np.ndarray) -> float:
+        """Smallest distance (px) of the fingers at ``p`` inside either image (< 0: outside)."""
+        pts = hand_points(p)
+        m = float("inf")
+        for P in self.P:
+            uv = project(P, pts)
+            m = min(
+                m,
+                float(uv[:, 0].min()),
+                float(uv[:, 1].min()),
+                float(self.width_px - 1 - uv[:, 0].max()),
+                float(self.height_px - 1 - uv[:, 1].max()),
+            )
+        return m
+
+    def summary(self) -> dict[str, Any]:
+        d = {k: v for k, v in asdict(self).items() if k != "P"}
+        d["disturbance"] = asdict(self.disturbance)
+        return d
+
+
+def hand_points(p: np.ndarray) -> np.ndarray:
+    """The fingers' extreme points for a hand tip at ``p`` (fingers down, 40 mm open)."""
+    off = np.array(
+        [[0.0, y, z] for y in (-0.032, 0.032) for z in (-0.004, 0.07)] + [[0.0, 0.0, -0.004]]
+    )
+    return np.asarray(p, dtype=float) + off
+
+
+def view_geometry(camera: str, d: Disturbance, goal: np.ndarray = GOAL_BASE_M) -> ViewGeometry:
+    """The true cameras of profile ``camera`` with the head at nominal + ``d``."""
+    import mujoco
+
+    from sim_robot import names as N
+    from sim_robot.physics import CellPhysics
+    from sim_robot.scene import SceneConfig, camera_profile, nominal_head
+    from sim_robot.truth import camera_matrices
+
+    try:
+        spec = camera_profile(camera)
+    except ValueError as exc:
+        raise Section10Error(str(exc)) from None
+    cfg = SceneConfig(stereo=spec)
+    ph = CellPhysics(cfg)
+    pan0, tilt0, verg0 = nominal_head(cfg)
+    ph.set_head_q(pan0 + math.radians(d.pan_deg), tilt0 + math.radians(d.tilt_deg), verg0)
+    ph.set_optics(d.focal_m, d.focal_m)
+    mujoco.mj_forward(ph.model, ph.data)
+    Ps, goal_px, goal_deg = [], [], []
+    ws_deg = 0.0
+    corners = np.vstack([hand_points(c) for c in WORKING_SPACE.corners()])
+    margin = float("inf")
+    in_view = True
+    fx = 0.0
+    for cam in (N.CAM_LEFT, N.CAM_RIGHT):
+        ct = camera_matrices(ph.model, ph.data, cam)
+        fx = float(ct.K[0, 0])
+        cx, cy = float(ct.K[0, 2]), float(ct.K[1, 2])
+        Ps.append(ct.P)
+        g = project(ct.P, goal)
+        goal_px.append(g.tolist())
+        goal_deg.append(math.degrees(math.atan(math.hypot(g[0] - cx, g[1] - cy) / fx)))
+        margin = min(margin, g[0], g[1], ct.width_px - 1 - g[0], ct.height_px - 1 - g[1])
+        uv = project(ct.P, corners)
+        ws_deg = max(
+            ws_deg,
+            *(math.degrees(math.atan(math.hypot(u - cx, v - cy) / fx)) for u, v in uv),
+        )
+        in_view &= bool(
+            uv[:, 0].min() >= VIEW_MARGIN_PX
+            and uv[:, 1].min() >= VIEW_MARGIN_PX
+            and uv[:, 0].max() <= ct.width_px - 1 - VIEW_MARGIN_PX
+            and uv[:, 1].max() <= ct.height_px - 1 - VIEW_MARGIN_PX
+        )
+    dist = float(np.linalg.norm(goal - ph.data.cam_xpos[ph.model.camera(N.CAM_LEFT).id]))
+    return ViewGeometry(
+        camera=camera,
+        disturbance=d,
+        width_px=spec.width_px,
+        height_px=spec.height_px,
+        focal_px=fx,
+        mm_per_px_at_goal=dist * spec.pixel_pitch_m / d.focal_m * 1e3,
+        half_fov_deg=(
+            math.degrees(math.atan(spec.sensor_w_m / 2 / d.focal_m)),
+            math.degrees(math.atan(spec.sensor_h_m / 2 / d.focal_m)),
+        ),
+        goal_px=goal_px,
+        goal_off_axis_deg=goal_deg,
+        goal_margin_px=float(margin),
+        workspace_off_axis_deg=ws_deg,
+        workspace_in_view=in_view,
+        P=Ps,
+    )
+
+
+def check_views(rows: Sequence[Row], camera: str) -> dict[str, ViewGeometry]:
+    """The geometry of every distinct disturbance; refuses one that loses the goal."""
+    out: dict[str, ViewGeometry] = {}
+    for r in rows:
+        key = r.disturbance.label()
+        if key in out:
+            continue
+        g = view_geometry(camera, r.disturbance)
+        if g.goal_margin_px < VIEW_MARGIN_PX:
+            raise Section10Error(
+                f"row {r.key!r}: with {key} the goal (the working-space centre) projects to "
+                f"{[[round(v) for v in p] for p in g.goal_px]} px, outside the "
+                f"{g.width_px} x {g.height_px} images of the {camera!r} cameras (margin "
+                f"{VIEW_MARGIN_PX:g} px); use a smaller disturbance or VSERVO_CAMERA=wide"
+                " (--camera wide)"
+            )
+        out[key] = g
+    return out
+
+
+def pick_camera(rows: Sequence[Row], camera: str) -> str:
+    """``auto``: standard if it keeps the goal and the whole working space in view."""
+    if camera != "auto":
+        return camera
+    for r in rows:
+        g = view_geometry("standard", r.disturbance)
+        if g.goal_margin_px < VIEW_MARGIN_PX or not g.workspace_in_view:
+            return "wide"
+    return "standard"
+
+
+def start_places(
+    n: int, seed: int, views: Sequence[ViewGeometry], goal: np.ndarray = GOAL_BASE_M
+) -> tuple[np.ndarray, int]:
+    """``n`` seeded random places in the working space, each at least
+    :data:`MIN_START_DISTANCE_M` from the goal and with the fingers in view of both cameras
+    under every disturbance; returns them and how many draws were refused for view."""
+    rng = np.random.default_rng(seed)
+    out: list[np.ndarray] = []
+    refused = 0
+    for _ in range(10000 * n):
+        p = rng.uniform(WORKING_SPACE.lo, WORKING_SPACE.hi)
+        if np.linalg.norm(p - goal) < MIN_START_DISTANCE_M:
+            continue
+        if any(v.hand_margin_px(p) < VIEW_MARGIN_PX for v in views):
+            refused += 1
+            continue
+        out.append(p)
+        if len(out) == n:
+            return np.array(out), refused
+    raise Section10Error(
+        f"only {len(out)} of {n} start places in the working space keep the hand in view; "
+        "the disturbance is too large for these cameras"
+    )
+
+
+def preflight(
+    rows: Sequence[Row], cfg: BenchConfig
+) -> tuple[str, dict[str, ViewGeometry], np.ndarray, int]:
+    """Everything checked before anything moves: parameters, the cameras that keep the goal
+    in view under every disturbance, and start places with the hand in view.
+
+    Returns the camera profile, the geometry per disturbance, the start places and how
+    many random draws were refused because the hand would have been out of view.
+    """
+    validate(rows, cfg)
+    camera = pick_camera(rows, cfg.camera)
+    views = check_views(rows, camera)
+    starts, refused = start_places(cfg.trials, cfg.seed, list(views.values()))
+    return camera, views, starts, refused
