@@ -16,7 +16,6 @@ import time
 
 from protocol.bus import Refusal, RemoteError, RequestTimeout
 from protocol.messages import JobReply, JobRequest
-from services.controller import calibrate as _calibrate  # noqa: F401  (registers its jobs)
 from services.controller.config import ControllerConfig
 from services.controller.jobs import JobContext, get_job
 from services.controller.journal import Journal
@@ -52,7 +51,7 @@ class ControllerService(Service):
 
     def on_job(self, req: JobRequest) -> JobReply:
         try:
-            job = get_job(req.job)
+            spec = get_job(req.job)
         except UnknownNameError as exc:
             raise Refusal(str(exc), "bad_request") from None
         if not self.busy.acquire(blocking=False):
@@ -73,7 +72,7 @@ class ControllerService(Service):
         self.journal.start(req.job, dict(req.params), run_dir)
         try:
             log.info("job %s started (run dir %s)", req.job, run_dir)
-            path, summary = job(ctx, req.params)
+            path, summary = spec.fn(ctx, req.params)
             self.journal.end("done", "")
             log.info("job %s done: %s", req.job, summary)
             if req.job == "calibrate":

@@ -4,26 +4,48 @@
 captured after the motion; it keeps each cycle's stamps (the frame's trace, the
 controller's own, the arm driver's reply trace) so that the cycle's latency splits by
 stage (:func:`vservo.cell.latency.stage_times_ms`).
+
+A servo that starts where the hand already is asks for a settled state
+(``ArmStepper(client, task, settle=True)``): the streamed arm state can be a few tens of ms
+old, which at full simulation speed is centimetres of the motion that brought the hand
+here; the first step would then be relative to the wrong place, and the first frame could
+predate the motion's end. A zero relative move answers with the settled state and its stamp.
 """
 
 from __future__ import annotations
 
 import time
-from typing import Any
 
 import numpy as np
 
 from protocol.messages import Features
 from vservo.cell.latency import stage_times_ms
 from vservo.errors import ServoError
+from vservo.runtime.client import CellClient
+
+__all__ = ["ArmStepper"]
 
 
 class ArmStepper:
-    def __init__(self, ctx: Any, task: str) -> None:
-        self.ctx = ctx
+    """Moves and measures for one servo task; ``p_base_m`` (3,) is the hand tip's place.
+
+    ``settle``: start from a settled, freshly reported state (and its ``done_ns``) rather
+    than the newest streamed one; needed when the first step is relative to where the hand
+    is, and when the first measurement must follow the last motion.
+    """
+
+    def __init__(self, client: CellClient, task: str, settle: bool = False) -> None:
+        self.client = client
         self.task = task
         self.done_ns = 0
-        self.p_base_m = np.array(ctx.client.arm_state().p_tip_base_m)
+        if settle:
+            reply = client.move_by((0.0, 0.0, 0.0))
+            if reply.arm is None or reply.done_ns == 0:
+                raise ServoError("the arm gave no settled state")
+            self.done_ns = reply.done_ns
+            self.p_base_m = np.array(reply.arm.p_tip_base_m)
+        else:
+            self.p_base_m = np.array(client.arm_state().p_tip_base_m)
         self._measure: dict[str, float] = {}
         self.cycles: list[dict[str, float]] = []
         """One dict of stamps (ns) per motion: the preceding measurement's and the move's."""
@@ -31,7 +53,7 @@ class ArmStepper:
     def move_to(self, p: np.ndarray) -> np.ndarray:
         stamps = dict(self._measure)
         stamps["control"] = float(time.time_ns())
-        reply = self.ctx.client.move_to(p)
+        reply = self.client.move_to(p)
         if reply.arm is None or reply.done_ns == 0:
             raise ServoError("the arm gave no settled state")
         for st in reply.header.trace:
@@ -46,7 +68,7 @@ class ArmStepper:
 
     def measure(self, kinds: tuple[str, ...] = ("hand_tip",)) -> Features:
         # Measure only on a frame captured after the last motion was done.
-        f = self.ctx.client.measure(not_before_ns=self.done_ns, kinds=kinds)
+        f = self.client.measure(not_before_ns=self.done_ns, kinds=kinds)
         now = float(time.time_ns())
         if f.capture_ns < self.done_ns:
             raise ServoError("frame captured before the motion was done")

@@ -25,7 +25,10 @@ from vservo.errors import CalibrationError
 
 FORMAT = "vservo-calibration"
 VERSION = 1
-DEFAULT_PATH = os.environ.get("VSERVO_CALIBRATION", os.path.join("runs", "calibration.json"))
+DEFAULT_PATH = os.path.join("runs", "calibration.json")
+"""The calibration file when no one names another (relative to the working directory).
+
+Nothing here reads the environment: whoever configures a process passes its path down."""
 HOW_TO = "run `vservo run calibrate` (or `make demo`) against the cell to make one"
 
 
@@ -46,9 +49,10 @@ class AxisEstimate:
 class SharpView:
     """Field of sharp view: a truncated pyramid about the estimated optical axis.
 
-    ``near_m`` and ``far_m`` are distances along the axis from ``apex_base_m`` (the point
-    of the axis nearest to the camera that was reached, i.e. the reference of the scan);
-    the rectangles are given by their four corners each, in the base frame.
+    ``near_offset_m`` and ``far_offset_m`` are signed distances along ``direction_base``
+    from ``reference_base_m`` (the scan's reference: the midpoint of the two servoed axis
+    points); the rectangles are given by their four corners each, in the base frame. The
+    profile is the sharpness measured at each offset (see :mod:`vservo.calib.sharp_view`).
     """
 
     reference_base_m: list[float]
