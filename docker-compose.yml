@@ -1,7 +1,10 @@
-# The cell as containers: the official Zenoh router, the simulated world and the five
-# services, each running the same command the launcher runs (`vservo up`).
-# Swap the simulated drivers for a real robot by changing `--driver` of arm_driver,
-# head_driver and image_server (and dropping `world`).
+# The cell as containers: the official Zenoh router, the simulated world, the five
+# services and the recorder, each running the command the launcher runs (`vservo up`).
+# The process graph is written once in vservo/launch/graph.py; this file writes it out
+# for containers and tests/unit/test_process_graph.py checks the two agree (what a
+# container may add: the router's host through VSERVO_CONNECT, /runs as its run dir,
+# `--driver`). Swap the simulated drivers for a real robot by changing `--driver` of
+# arm_driver, head_driver and image_server (and dropping `world`, the one sim-only node).
 # Multicast does not cross the Docker bridge, so every client connects to the router.
 
 x-vservo: &vservo

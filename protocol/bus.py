@@ -44,9 +44,13 @@ R = TypeVar("R", bound=msgspec.Struct)
 StreamKind = Literal["frame", "state", "command"]
 
 DEFAULT_PORT = 7447
-ENV_CONNECT = "VSERVO_CONNECT"
-ENV_CELL = "VSERVO_CELL"
-ENV_ZENOH_CONFIG = "VSERVO_ZENOH_CONFIG"
+DEFAULT_CONNECT = (f"tcp/127.0.0.1:{DEFAULT_PORT}",)
+"""The router a client joins when it is told none: the launcher's, on loopback."""
+
+
+def parse_endpoints(text: str) -> tuple[str, ...]:
+    """``"tcp/a:7447, tcp/b:7447"`` -> ``("tcp/a:7447", "tcp/b:7447")``; blanks are dropped."""
+    return tuple(e.strip() for e in text.split(",") if e.strip())
 
 
 class RemoteError(VservoError):
@@ -76,35 +80,37 @@ class Refusal(VservoError):
 class BusConfig:
     """How a process joins the bus.
 
-    ``connect`` endpoints (``tcp/127.0.0.1:7447``) come from the ``--connect`` flag, else
-    ``VSERVO_CONNECT``, else the default router on loopback; ``zenoh_config`` names a
-    Zenoh JSON5 config file whose settings are applied first (``VSERVO_ZENOH_CONFIG``).
+    ``connect`` endpoints (``tcp/127.0.0.1:7447``); ``zenoh_config`` names a Zenoh JSON5
+    config file whose settings are applied first. protocol reads no environment: the
+    runtime (``vservo.runtime.env``) decides between a process's flags, ``VSERVO_CONNECT``
+    and ``VSERVO_ZENOH_CONFIG`` and passes the values in.
     """
 
-    connect: tuple[str, ...] = (f"tcp/127.0.0.1:{DEFAULT_PORT}",)
+    connect: tuple[str, ...] = DEFAULT_CONNECT
     mode: Literal["client", "peer", "router"] = "client"
     listen: tuple[str, ...] = ()
     zenoh_config: str | None = None
 
     @classmethod
-    def from_env(
+    def client(
         cls, connect: str | Iterable[str] | None = None, zenoh_config: str | None = None
     ) -> BusConfig:
-        raw = connect if connect is not None else os.environ.get(ENV_CONNECT)
-        if isinstance(raw, str):
-            eps = tuple(e.strip() for e in raw.split(",") if e.strip())
-        elif raw is None:
-            eps = cls.connect
+        """A client of the router(s) at ``connect``: comma-separated text or a sequence of
+        endpoints; None for :data:`DEFAULT_CONNECT`."""
+        if isinstance(connect, str):
+            eps = parse_endpoints(connect)
+        elif connect is None:
+            eps = DEFAULT_CONNECT
         else:
-            eps = tuple(raw)
-        return cls(connect=eps, zenoh_config=zenoh_config or os.environ.get(ENV_ZENOH_CONFIG))
+            eps = tuple(connect)
+        return cls(connect=eps, zenoh_config=zenoh_config or None)
 
     def to_zenoh(self) -> zenoh.Config:
         if self.zenoh_config:
             if not os.path.exists(self.zenoh_config):
                 raise VservoError(
                     f"Zenoh config file {self.zenoh_config!r} not found; pass an existing"
-                    f" file or unset {ENV_ZENOH_CONFIG}"
+                    " file or unset VSERVO_ZENOH_CONFIG"
                 )
             conf = zenoh.Config.from_file(self.zenoh_config)
         else:

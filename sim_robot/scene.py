@@ -74,13 +74,13 @@ Why the scene is built the way it is
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
 
 from sim_robot import names as N
+from vservo.runtime.env import read_env
 
 # --- fixed geometry of the arm and gripper (metres) -----------------------------------------
 SHOULDER_HEIGHT_M = 0.45
@@ -148,7 +148,7 @@ def camera_profile(name: str | None = None) -> CameraSpec:
     Every simulated process (world, camera and arm drivers) builds ``SceneConfig()``, so
     the variable, inherited from the launcher, gives the whole cell the same cameras.
     """
-    key = (name if name is not None else os.environ.get(CAMERA_PROFILE_ENV, "")) or "standard"
+    key = (name if name is not None else read_env().camera) or "standard"
     if key not in CAMERA_PROFILES:
         raise ValueError(
             f"unknown camera profile {key!r} (${CAMERA_PROFILE_ENV}); "
@@ -170,11 +170,12 @@ def render_samples(value: str | None = None) -> int:
     error down about threefold at about twice the render time (measured in the README's
     Section 10 part). Off by default for speed; the Section 10 benchmark turns it on.
     """
-    raw = value if value is not None else os.environ.get(RENDER_SAMPLES_ENV, "")
+    if value is None:
+        return read_env().render_samples  # validated there, with the same messages
     try:
-        n = int(raw or 0)
+        n = int(value or 0)
     except ValueError:
-        raise ValueError(f"${RENDER_SAMPLES_ENV} must be an integer, got {raw!r}") from None
+        raise ValueError(f"${RENDER_SAMPLES_ENV} must be an integer, got {value!r}") from None
     if not 0 <= n <= 16:
         raise ValueError(f"${RENDER_SAMPLES_ENV} must be in [0, 16], got {n}")
     return n

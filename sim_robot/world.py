@@ -30,7 +30,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from protocol.bus import Bus, BusConfig
+from protocol.bus import Bus
 from protocol.keys import CellKeys
 from protocol.messages import (
     Keepalive,
@@ -47,6 +47,7 @@ from sim_robot.physics import CellPhysics
 from sim_robot.scene import SceneConfig
 from sim_robot.truth import camera_matrices
 from vservo.runtime import base_parser, setup_logging
+from vservo.runtime.env import read_env
 
 log = logging.getLogger("vservo.world")
 
@@ -377,7 +378,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     physics = CellPhysics(SceneConfig())
     physics.reset_home()
-    bus = Bus(BusConfig.from_env(args.connect, args.zenoh_config), CellKeys(args.cell), "world")
+    bus = Bus(read_env().bus_config(args.connect, args.zenoh_config), CellKeys(args.cell), "world")
     try:
         world = World(bus, physics, time_scale=args.time_scale, publish_hz=args.publish_hz)
         bus.declare_token(bus.keys.alive("world"))

@@ -6,33 +6,34 @@ import argparse
 from dataclasses import dataclass
 
 from vservo import calib
-from vservo.runtime import base_parser
+from vservo.runtime.config import config_from_args, config_parser, flag
+from vservo.runtime.env import read_env
+
+
+def default_calibration() -> str:
+    """``$VSERVO_CALIBRATION``, else :data:`vservo.calib.DEFAULT_PATH`."""
+    return read_env().calibration or calib.DEFAULT_PATH
 
 
 @dataclass(frozen=True)
 class ControllerConfig:
-    runs_dir: str = "runs"
+    runs_dir: str = flag("runs")
     """Where jobs write their artefacts when the request names no run directory."""
-    min_confidence: float = 0.5
+    min_confidence: float = flag(0.5)
     """Hand-tip detections below this confidence are not used as samples."""
-    calibration: str = calib.DEFAULT_PATH
+    calibration: str = flag(
+        default_factory=default_calibration,
+        help="calibration file loaded at start and written by the calibrate job"
+        " (default: $VSERVO_CALIBRATION or runs/calibration.json)",
+    )
     """The calibration file: loaded at start, written by the calibrate job."""
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> ControllerConfig:
-        return cls(
-            runs_dir=args.runs_dir, min_confidence=args.min_confidence, calibration=args.calibration
-        )
+        return config_from_args(cls, args)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = base_parser("controller", "Controller: jobs and servo tasks (Sections 3-5, 8, 10).")
-    p.add_argument("--runs-dir", default="runs")
-    p.add_argument("--min-confidence", type=float, default=0.5)
-    p.add_argument(
-        "--calibration",
-        default=calib.DEFAULT_PATH,
-        help="calibration file loaded at start and written by the calibrate job"
-        " (default: $VSERVO_CALIBRATION or runs/calibration.json)",
+    return config_parser(
+        "controller", "Controller: jobs and servo tasks (Sections 3-5, 8, 10).", ControllerConfig
     )
-    return p

@@ -5,15 +5,19 @@ from __future__ import annotations
 import argparse
 from dataclasses import dataclass
 
-from vservo.runtime import base_parser
+from vservo.runtime.config import config_from_args, config_parser, flag
 
 
 @dataclass(frozen=True)
 class ImageConfig:
-    driver: str = "sim"
-    fps: float = 10.0
+    driver: str = flag("sim", help="registered camera driver (default: sim)")
+    driver_opt: list[str] = flag(  # noqa: RUF009 - flag() makes a dataclasses.field
+        default_factory=list, metavar="KEY=VALUE", help="a driver option (repeatable)"
+    )
+    """Options for the driver, ``key=value`` each (the driver's loader types them)."""
+    fps: float = flag(10.0, help="stereo stream rate (0: on request)")
     """Stereo stream rate; 0 serves captures on request only."""
-    noise_sigma: float = 0.5
+    noise_sigma: float = flag(0.5, help="simulated sensor noise in grey levels")
     """Simulated sensor noise, grey levels (simulated driver only)."""
 
     @classmethod
@@ -22,14 +26,10 @@ class ImageConfig:
             raise SystemExit(f"--fps must be within [0, 120], got {args.fps}")
         if args.noise_sigma < 0:
             raise SystemExit(f"--noise-sigma must be >= 0, got {args.noise_sigma}")
-        return cls(driver=args.driver, fps=args.fps, noise_sigma=args.noise_sigma)
+        return config_from_args(cls, args)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = base_parser("image_server", "Image server: synchronised stereo frames, overhead colour.")
-    p.add_argument("--driver", default="sim", help="registered camera driver (default: sim)")
-    p.add_argument("--fps", type=float, default=10.0, help="stereo stream rate (0: on request)")
-    p.add_argument(
-        "--noise-sigma", type=float, default=0.5, help="simulated sensor noise in grey levels"
+    return config_parser(
+        "image_server", "Image server: synchronised stereo frames, overhead colour.", ImageConfig
     )
-    return p

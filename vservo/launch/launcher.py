@@ -1,8 +1,9 @@
 """Bring a whole cell up on one machine: router, simulated world, the five services, recorder.
 
-Each is its own OS process, started with the same command a user (or docker-compose)
-would type, its output in ``<run_dir>/<name>.log``. Children get SIGTERM if the launcher
-dies, even by SIGKILL (``PR_SET_PDEATHSIG``), so an interrupted run leaves nothing behind.
+Each is its own OS process, started with the command the process graph
+(:mod:`vservo.launch.graph`, also written out by docker-compose.yml) gives it, its output
+in ``<run_dir>/<name>.log``. Children get SIGTERM if the launcher dies, even by SIGKILL
+(``PR_SET_PDEATHSIG``), so an interrupted run leaves nothing behind.
 A child that exits is reported (``events``) and the others keep running.
 """
 
@@ -22,7 +23,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from protocol.bus import Bus, BusConfig
-from protocol.keys import SERVICES, CellKeys, service_from_key
+from protocol.keys import CellKeys, service_from_key
+from vservo.launch import graph
+from vservo.runtime.env import child_environ
 
 log = logging.getLogger("vservo.launch.launcher")
 
@@ -57,6 +60,9 @@ class ProcSpec:
     name: str
     argv: list[str]
     env: dict[str, str] = field(default_factory=dict)
+    restart: graph.Restart = "always"
+    announces: bool = True
+    """Declares a liveliness token: :meth:`CellLauncher.start` waits for it."""
 
 
 @dataclass
@@ -116,48 +122,28 @@ class CellLauncher:
         return f"tcp/{self.host}:{self.port}"
 
     def specs_list(self) -> list[ProcSpec]:
-        py = sys.executable
-        common = ["--connect", self.endpoint, "--cell", self.cell]
-        specs = [
-            ProcSpec("router", [py, "-m", "vservo.launch.router", "--listen", self.endpoint]),
+        """The processes of this launch, in start order, from :data:`graph.GRAPH`;
+        ``service_args`` of a process go after the graph's flags."""
+        params = graph.LaunchParams(
+            endpoint=self.endpoint,
+            cell=self.cell,
+            run_dir=self.run_dir,
+            time_scale=self.time_scale,
+            fps=self.fps,
+        )
+        return [
             ProcSpec(
-                "world",
-                [py, "-m", "sim_robot.world", *common, "--time-scale", str(self.time_scale)],
-            ),
-        ]
-        if not self.router:
-            specs.pop(0)
-        for svc in SERVICES:
-            argv = [py, "-m", f"services.{svc}", *common, *self.service_args.get(svc, [])]
-            if svc == "image_server":
-                argv += ["--fps", str(self.fps)]
-            if svc == "controller":
-                argv += ["--runs-dir", self.run_dir]
-            specs.append(ProcSpec(svc, argv))
-        if self.record:
-            specs.append(
-                ProcSpec(
-                    "recorder",
-                    [
-                        py,
-                        "-m",
-                        "vservo.launch.recorder",
-                        *common,
-                        "--out",
-                        os.path.join(self.run_dir, "recording.rrd"),
-                    ],
-                )
+                n.name,
+                n.argv(params, sys.executable, self.service_args.get(n.name, ())),
+                env=dict(n.env),
+                restart=n.restart,
+                announces=n.announces,
             )
-        return specs
+            for n in graph.nodes(router=self.router, record=self.record)
+        ]
 
     def _spawn(self, spec: ProcSpec) -> None:
-        env = {
-            **os.environ,
-            "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"),
-            "PYTHONUNBUFFERED": "1",
-            **self.extra_env,
-            **spec.env,
-        }
+        env = child_environ(graph.ENV_DEFAULTS, {**graph.ENV, **self.extra_env, **spec.env})
         logf = open(os.path.join(self.run_dir, f"{spec.name}.log"), "ab")  # noqa: SIM115
         self.procs[spec.name] = subprocess.Popen(
             spec.argv,
@@ -173,15 +159,16 @@ class CellLauncher:
     def start(self, timeout_s: float = 60.0) -> None:
         """Start everything and wait until the world and all five services are alive."""
         specs = self.specs_list()
-        if self.router:
-            self._spawn(specs[0])
+        for spec in specs:
+            if spec.name == "router":
+                self._spawn(spec)
         wait_port(self.host, self.port, 10.0)
         for spec in specs:
             if spec.name != "router":
                 self._spawn(spec)
         self._monitor = threading.Thread(target=self._watch, name="launcher-watch", daemon=True)
         self._monitor.start()
-        self.wait_alive([s.name for s in specs if s.name not in ("router", "recorder")], timeout_s)
+        self.wait_alive([s.name for s in specs if s.announces], timeout_s)
 
     def wait_alive(self, names: list[str], timeout_s: float) -> None:
         keys = CellKeys(self.cell)
@@ -216,7 +203,11 @@ class CellLauncher:
                     continue
                 seen[name] = proc.pid
                 recent = [t for t in self.restarts.get(name, []) if time.time() - t < 60.0]
-                again = self.restart and len(recent) < self.MAX_RESTARTS_PER_MIN
+                again = (
+                    self.restart
+                    and self.specs[name].restart == "always"
+                    and len(recent) < self.MAX_RESTARTS_PER_MIN
+                )
                 ev = ExitEvent(name, rc, time.time(), restarted=again)
                 self.events.append(ev)
                 log.error("%s exited with code %d; %s (its log: %s)", name, rc,

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from protocol.bus import Bus, BusConfig
+from protocol.bus import Bus
 from protocol.keys import CellKeys
 from protocol.messages import (
     ArmStateMsg,
@@ -34,6 +34,7 @@ from protocol.messages import (
     StereoFrame,
 )
 from vservo.runtime import base_parser, setup_logging
+from vservo.runtime.env import read_env
 
 log = logging.getLogger("vservo.launch.recorder")
 
@@ -214,17 +215,22 @@ class Recorder:
             self.rr.disconnect()
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     p = base_parser("recorder", "Record a cell to a Rerun file.")
     p.prog = "python -m vservo.launch.recorder"
     p.add_argument("--out", default="recording.rrd")
     p.add_argument("--image-hz", type=float, default=4.0)
-    args: argparse.Namespace = p.parse_args(argv)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args: argparse.Namespace = build_parser().parse_args(argv)
     setup_logging("recorder", args.log_level)
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    bus = Bus(BusConfig.from_env(args.connect, args.zenoh_config), CellKeys(args.cell), "recorder")
+    bus_cfg = read_env().bus_config(args.connect, args.zenoh_config)
+    bus = Bus(bus_cfg, CellKeys(args.cell), "recorder")
     rec = Recorder(bus, args.out, args.image_hz)
     log.info("recording cell %r to %s", args.cell, args.out)
     while not stop.wait(0.5):

@@ -14,20 +14,24 @@ from collections.abc import Sequence
 
 import zenoh
 
-from protocol.bus import BusConfig
+from protocol.bus import BusConfig, parse_endpoints
 from vservo.runtime import setup_logging
 
 log = logging.getLogger("vservo.launch.router")
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m vservo.launch.router", description=__doc__)
     p.add_argument(
         "--listen", default="tcp/127.0.0.1:7447", help="endpoint(s) to listen on, comma separated"
     )
     p.add_argument("--zenoh-config", default=None)
     p.add_argument("--log-level", default="INFO")
-    args = p.parse_args(argv)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
     setup_logging("router", args.log_level)
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: stop.set())
@@ -35,7 +39,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     cfg = BusConfig(
         connect=(),
         mode="router",
-        listen=tuple(args.listen.split(",")),
+        listen=parse_endpoints(args.listen),
         zenoh_config=args.zenoh_config,
     )
     try:

@@ -20,16 +20,25 @@ from typing import ClassVar
 
 import msgspec
 
-from protocol.bus import ENV_CELL, Bus, BusConfig
+from protocol.bus import Bus
 from protocol.keys import CellKeys
 from protocol.messages import Health, Ping
 from vservo import __version__
 from vservo.errors import DriverError, VservoError
+from vservo.runtime.env import LOG_LEVELS, Env, EnvError, read_env
 
 log = logging.getLogger("vservo")
 
 
-def base_parser(name: str, description: str) -> argparse.ArgumentParser:
+def base_parser(name: str, description: str, env: Env | None = None) -> argparse.ArgumentParser:
+    """The flags every process on the bus shares; their defaults come from ``env``
+    (:func:`~vservo.runtime.env.read_env` unless given). A variable that cannot be used
+    ends the process with a message naming it, as a bad flag would."""
+    if env is None:
+        try:
+            env = read_env()
+        except EnvError as exc:
+            raise SystemExit(f"{name}: error: {exc}") from None
     p = argparse.ArgumentParser(prog=f"python -m services.{name}", description=description)
     p.add_argument(
         "--connect",
@@ -38,15 +47,11 @@ def base_parser(name: str, description: str) -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--cell",
-        default=os.environ.get(ENV_CELL, "sim"),
+        default=env.cell,
         help="cell name: the key space vservo/<cell>/... (default: $VSERVO_CELL or sim)",
     )
     p.add_argument("--zenoh-config", default=None, help="a Zenoh JSON5 config file applied first")
-    p.add_argument(
-        "--log-level",
-        default=os.environ.get("VSERVO_LOG_LEVEL", "INFO"),
-        choices=["DEBUG", "INFO", "WARNING", "ERROR"],
-    )
+    p.add_argument("--log-level", default=env.log_level, choices=list(LOG_LEVELS))
     return p
 
 
@@ -65,10 +70,13 @@ class Service:
 
     name: ClassVar[str] = "service"
 
-    def __init__(self, args: argparse.Namespace) -> None:
+    def __init__(self, args: argparse.Namespace, env: Env | None = None) -> None:
+        """``env``: where ``--connect`` and ``--zenoh-config`` fall back to when not given
+        (:func:`~vservo.runtime.env.read_env` unless passed)."""
         self.args = args
+        self.env = read_env() if env is None else env
         self.keys = CellKeys(args.cell)
-        self.bus = Bus(BusConfig.from_env(args.connect, args.zenoh_config), self.keys, self.name)
+        self.bus = Bus(self.env.bus_config(args.connect, args.zenoh_config), self.keys, self.name)
         self.started = time.monotonic()
         self.status: str = "ok"
         self.message = ""
