@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import itertools
 import logging
-import os
 import queue
 import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import Future
+from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
@@ -40,6 +40,7 @@ from vservo.runtime.drivers import (
     HeadDriver,
     StereoCapture,
 )
+from vservo.runtime.env import read_env
 from vservo.runtime.feed import FeedError, Latest
 
 log = logging.getLogger(__name__)
@@ -286,21 +287,40 @@ class SimHeadDriver(HeadDriver):
         return int(j.header.stamp_ns)
 
 
+def _env_noise_sigma() -> float:
+    return read_env().noise_sigma
+
+
+@dataclass(frozen=True)
+class SimCameraOptions:
+    """``--driver-opt`` settings of the simulated cameras."""
+
+    noise_sigma: float = field(default_factory=_env_noise_sigma)
+    """Additive Gaussian sensor noise, grey levels (default ``$VSERVO_NOISE_SIGMA`` or 0.5;
+    the image server passes its ``--noise-sigma``)."""
+    seed: int = 0
+    """Seed of the noise generator."""
+
+    def __post_init__(self) -> None:
+        if not self.noise_sigma >= 0:
+            raise ValueError(f"noise_sigma must be >= 0 grey levels, got {self.noise_sigma}")
+
+
 class SimCameraDriver(CameraDriver):
     """Renders the world's state with MuJoCo on a thread of its own.
 
     The GL context belongs to the thread that made it, so every render runs on one worker
-    thread fed by a queue. Options: ``noise_sigma`` (grey levels, default from
-    ``VSERVO_NOISE_SIGMA`` or 0.5).
+    thread fed by a queue. Options: :class:`SimCameraOptions`.
     """
+
+    Options = SimCameraOptions
 
     def __init__(self, ctx: DriverContext) -> None:
         self.feed: Latest[SimScene] = Latest("simulated scene state", stale_s=STALE_S)
         ctx.bus.subscribe(ctx.bus.keys.sim_scene, SimScene, self.feed.put, latest_only=True)
-        self.noise_sigma = float(
-            ctx.options.get("noise_sigma", os.environ.get("VSERVO_NOISE_SIGMA", 0.5))
-        )
-        self.rng = np.random.default_rng(int(ctx.options.get("seed", 0)))
+        opts: SimCameraOptions = ctx.options or SimCameraOptions()
+        self.noise_sigma = opts.noise_sigma
+        self.rng = np.random.default_rng(opts.seed)
         self.jobs: queue.Queue[tuple[Callable[[], Any], Future[Any]] | None] = queue.Queue()
         self.ready: Future[None] = Future()
         self.thread = threading.Thread(target=self._worker, name="render", daemon=True)

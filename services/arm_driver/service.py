@@ -41,7 +41,7 @@ from protocol.messages import (
 from services.arm_driver.config import ArmConfig
 from vservo.errors import DriverError
 from vservo.runtime import Service
-from vservo.runtime.drivers import ARM_DRIVERS, ArmDriver, DriverContext, load_driver
+from vservo.runtime.drivers import ARM_KIND, ArmDriver, load_driver
 
 log = logging.getLogger("vservo.arm_driver")
 
@@ -64,7 +64,7 @@ class ArmService(Service):
 
     def setup(self) -> None:
         self.driver = load_driver(
-            ARM_DRIVERS, "arm", self.cfg.driver, ArmDriver, DriverContext(self.bus, {})
+            ARM_KIND, self.cfg.driver, self.bus, self.cfg.driver_opt
         )
         self.bus.serve(self.keys.arm_command, ArmCommand, self.on_command, workers=4)
         self.bus.subscribe(self.keys.arm_stop, ArmCommand, self.on_stop_topic)

@@ -16,7 +16,7 @@ from protocol.messages import CommandReply, HeadCommand, HeadStateMsg
 from services.head_driver.config import HeadConfig
 from vservo.errors import DriverError
 from vservo.runtime import Service
-from vservo.runtime.drivers import HEAD_DRIVERS, DriverContext, HeadDriver, load_driver
+from vservo.runtime.drivers import HEAD_KIND, HeadDriver, load_driver
 
 log = logging.getLogger("vservo.head_driver")
 
@@ -32,7 +32,7 @@ class HeadService(Service):
 
     def setup(self) -> None:
         self.driver = load_driver(
-            HEAD_DRIVERS, "head", self.cfg.driver, HeadDriver, DriverContext(self.bus, {})
+            HEAD_KIND, self.cfg.driver, self.bus, self.cfg.driver_opt
         )
         self.bus.serve(self.keys.head_command, HeadCommand, self.on_command, workers=2)
         self.stream_state(self.keys.head_state, self.cfg.state_hz, lambda: HeadStateMsg(

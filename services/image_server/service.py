@@ -27,7 +27,7 @@ from protocol.messages import (
 from services.image_server.config import ImageConfig
 from vservo.errors import DriverError
 from vservo.runtime import Service
-from vservo.runtime.drivers import CAMERA_DRIVERS, CameraDriver, DriverContext, load_driver
+from vservo.runtime.drivers import CAMERA_KIND, CameraDriver, load_driver
 
 log = logging.getLogger("vservo.image_server")
 
@@ -45,12 +45,14 @@ class ImageService(Service):
         self._stop = threading.Event()
 
     def setup(self) -> None:
+        # --noise-sigma reaches a driver that declares that option (the simulated one);
+        # --driver-opt noise_sigma=... overrides it.
         self.driver = load_driver(
-            CAMERA_DRIVERS,
-            "camera",
+            CAMERA_KIND,
             self.cfg.driver,
-            CameraDriver,
-            DriverContext(self.bus, {"noise_sigma": self.cfg.noise_sigma}),
+            self.bus,
+            self.cfg.driver_opt,
+            service_defaults={"noise_sigma": self.cfg.noise_sigma},
         )
         self.bus.subscribe(self.keys.head_state, HeadStateMsg, self._on_head, latest_only=True)
         self.stereo_pub = self.bus.publisher(self.keys.stereo_frames, "frame")
