@@ -17,7 +17,7 @@ import subprocess
 import sys
 from dataclasses import dataclass, field
 
-from vservo.launch.launcher import _die_with_parent
+from vservo.launch.launcher import die_with_parent
 
 SUBNET = "10.231.7"
 """A private /24 used only on the veth links made here, split into /30 point-to-point links."""
@@ -166,7 +166,7 @@ class Hosts:
                 stderr=subprocess.STDOUT,
                 stdin=subprocess.DEVNULL,
                 env={**os.environ, **env},
-                preexec_fn=_die_with_parent,
+                preexec_fn=die_with_parent,
             )
         finally:
             logf.close()

@@ -33,7 +33,7 @@ from vservo.lab.bench.load.config import (
 )
 from vservo.lab.bench.load.sampler import ProcSampler
 from vservo.lab.bench.load.verdict import nz, verdict
-from vservo.launch.launcher import CellLauncher, _die_with_parent, free_port
+from vservo.launch.launcher import CellLauncher, die_with_parent, free_port
 
 __all__ = ["VIEWER_MODULE", "run_config", "viewer_command"]
 
@@ -192,7 +192,7 @@ def _start_viewers(
                         stdout=logf,
                         stderr=subprocess.STDOUT,
                         stdin=subprocess.DEVNULL,
-                        preexec_fn=_die_with_parent,
+                        preexec_fn=die_with_parent,
                     )
                 )
 
