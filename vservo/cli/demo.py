@@ -1,4 +1,5 @@
-"""``make demo``: the whole cell on one machine, a scripted job, a report, a clean stop."""
+"""``vservo demo`` (``make demo``): the whole cell on one machine, a scripted job, a report,
+a clean stop."""
 
 from __future__ import annotations
 
@@ -7,16 +8,34 @@ import os
 import platform
 import signal
 import time
-from typing import Any
+from typing import Annotated, Any
 
+import typer
 from rich.console import Console
 from rich.table import Table
 
-from vservo import __version__, calib
+from vservo import __version__
+from vservo.cli import common
+from vservo.cli.common import Runs
 from vservo.cli.progress import run_job
-from vservo.lab.lab import Lab, evaluate_calibration, servo_to_spot
-from vservo.lab.truth import LatencyProbe, evaluate_samples
-from vservo.launch.launcher import CellLauncher
+
+__all__ = ["demo", "run_demo"]
+
+
+def demo(
+    time_scale: Annotated[float, typer.Option(help="1 real time, 0 fast")] = 1.0,
+    runs: Runs = "runs",
+    port: Annotated[int, typer.Option(help="router port (0: pick a free one)")] = 0,
+    calibrate: Annotated[
+        bool, typer.Option(help="also calibrate (45) and servo to the spot")
+    ] = True,
+) -> None:
+    """Start everything, tour the working space's corners and centre, report, stop."""
+    code = run_demo(
+        runs=runs, time_scale=time_scale, port=port or None, console=common.console,
+        calibrate=calibrate,
+    )
+    raise typer.Exit(code)
 
 
 def _fmt(s: dict[str, Any], unit: str) -> str:
@@ -36,6 +55,14 @@ def run_demo(
     console: Console | None = None,
     calibrate: bool = True,
 ) -> int:
+    """Run the demo; the exit code: 0 all went well, 1 something failed, 130 interrupted."""
+    # The lab and the launcher load here, not at import: `vservo --help` stays fast.
+    from vservo import calib
+    from vservo.lab.calibration_exp import evaluate_calibration, servo_to_spot
+    from vservo.lab.lab import Lab
+    from vservo.lab.truth import LatencyProbe, evaluate_samples
+    from vservo.launch.launcher import CellLauncher
+
     console = console or Console(stderr=True)
     # Ctrl-C (SIGINT, also when a parent shell had it ignored) and SIGTERM both end the
     # demo through the same clean path: stop every process, write the report.

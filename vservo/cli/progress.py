@@ -5,14 +5,12 @@ from __future__ import annotations
 
 from typing import Any
 
-from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from protocol.bus import Bus
 from protocol.messages import JobReply, ServoStatus
+from vservo.cli.common import console
 from vservo.runtime import jobs
-
-console = Console(stderr=True)
 
 
 def run_job(
