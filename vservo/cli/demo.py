@@ -18,6 +18,7 @@ from vservo import __version__
 from vservo.cli import common
 from vservo.cli.common import Runs
 from vservo.cli.progress import run_job
+from vservo.runtime.rundir import make_run_dir, stamp_iso
 
 __all__ = ["demo", "run_demo"]
 
@@ -68,12 +69,11 @@ def run_demo(
     # demo through the same clean path: stop every process, write the report.
     signal.signal(signal.SIGINT, signal.default_int_handler)
     signal.signal(signal.SIGTERM, _interrupt)
-    run_dir = os.path.abspath(os.path.join(runs, time.strftime("%Y%m%d-%H%M%S") + "-demo"))
-    os.makedirs(run_dir, exist_ok=True)
+    run_dir = make_run_dir(runs, "demo")
     t0 = time.time()
     report: dict[str, Any] = {
         "vservo": __version__,
-        "started": time.strftime("%FT%T%z"),
+        "started": stamp_iso(),
         "host": platform.node(),
         "run_dir": run_dir,
     }
