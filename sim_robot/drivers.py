@@ -72,10 +72,11 @@ class SimArmDriver(ArmDriver):
         import mujoco
 
         from sim_robot.kinematics import ArmKinematics
-        from sim_robot.scene import SceneConfig, load_model
+        from sim_robot.scene import SceneConfig, nominal_arm_model
 
         self._mujoco = mujoco
-        self.kin = ArmKinematics(load_model(SceneConfig()))
+        # The control unit knows the nominal arm only, never the world's kinematic error.
+        self.kin = ArmKinematics(nominal_arm_model(SceneConfig()))
         self.feed = _joints_feed(ctx)
         self.pub = ctx.bus.publisher(ctx.bus.keys.sim_actuate, "command")
         self.keep_pub = ctx.bus.publisher(ctx.bus.keys.sim_keepalive, "command")

@@ -84,9 +84,15 @@ STEREO_CAMERAS: tuple[str, str] = (CAM_LEFT, CAM_RIGHT)
 # --- light spot (mocap body) ----------------------------------------------------------------
 LIGHT_SPOT = "light_spot"
 LIGHT_SPOT_GEOM = "light_spot_geom"
+LIGHT_LEVEL = "light_level"
+"""Mocap body without geoms whose x coordinate is the lamps' brightness (1 = nominal)."""
+SPECULAR_PROBE = "specular_probe"
+SPECULAR_PROBE_GEOM = "specular_probe_geom"
 
 # --- environment ----------------------------------------------------------------------------
 TABLE = "table"
+BACK_WALL = "back_wall"
+"""A textured wall behind the arm (only in a scene with textures)."""
 
 # --- board with holes (one free body: plate on a stand) -------------------------------------
 BOARD = "board"

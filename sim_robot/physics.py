@@ -8,7 +8,12 @@ kinematics one step behind the integrated ``qpos``.)
 
 Joint targets go to stiff, critically damped position servos; gravity is compensated on all
 moving robot bodies, so targets are held with no steady-state error. The hand tip is the
-site ``SITE_HAND_TIP`` (midpoint between the knife-edge finger tips).
+site ``SITE_HAND_TIP`` (midpoint between the finger tips).
+
+The physics is the REAL cell: with ``cfg.kinematic_error_scale`` > 0 its arm carries the
+seeded :class:`~sim_robot.kinematic_error.KinematicError` (``arm_error``), so
+:meth:`CellPhysics.hand_tip_pose` and :attr:`CellPhysics.kinematics` are the real arm's,
+while :attr:`CellPhysics.nominal_kinematics` is what the arm's control unit knows.
 """
 
 from __future__ import annotations
@@ -19,13 +24,17 @@ import mujoco
 import numpy as np
 
 from sim_robot import names as N
+from sim_robot.kinematic_error import kinematic_error
 from sim_robot.kinematics import Q_READY, R_DOWN, ArmKinematics
 from sim_robot.scene import (
     GRIPPER_MAX_OPENING_M,
+    LIGHT_LEVEL_Z_M,
     LIGHT_SPOT_HIDDEN_BELOW_Z_M,
     LIGHT_SPOT_PARK_M,
+    SPECULAR_PROBE_PARK_M,
     SceneConfig,
     load_model,
+    nominal_arm_model,
     nominal_head,
 )
 
@@ -42,11 +51,14 @@ def _ids(model: mujoco.MjModel, kind: mujoco.mjtObj, names: tuple[str, ...]) -> 
 
 
 class CellPhysics:
-    """The simulated cell: arm with gripper, stereo head, light spot, objects."""
+    """The simulated cell: arm with gripper, stereo head, light spot, objects, lamps."""
 
     def __init__(self, cfg: SceneConfig | None = None) -> None:
         self.cfg = cfg or SceneConfig()
-        self.model = load_model(self.cfg)
+        self.arm_error = kinematic_error(self.cfg.kinematic_error_seed,
+                                         self.cfg.kinematic_error_scale)
+        """The real arm minus the nominal one; None: the arm is exact."""
+        self.model = load_model(self.cfg, self.arm_error)
         self.data = mujoco.MjData(self.model)
         m = self.model
         J = mujoco.mjtObj.mjOBJ_JOINT
@@ -63,10 +75,18 @@ class CellPhysics:
         self._head_dadr = m.jnt_dofadr[head_j].copy()
         self._head_act = _ids(m, A, N.HEAD_ACTUATORS)
         self._site_tip = int(_ids(m, mujoco.mjtObj.mjOBJ_SITE, (N.SITE_HAND_TIP,))[0])
-        spot_body = int(_ids(m, mujoco.mjtObj.mjOBJ_BODY, (N.LIGHT_SPOT,))[0])
-        self._spot_mocap = int(m.body_mocapid[spot_body])
+        mocap = _ids(m, mujoco.mjtObj.mjOBJ_BODY, (N.LIGHT_SPOT, N.LIGHT_LEVEL, N.SPECULAR_PROBE))
+        self._spot_mocap, self._level_mocap, self._probe_mocap = (
+            int(m.body_mocapid[b]) for b in mocap
+        )
         self._stereo_cams = _ids(m, mujoco.mjtObj.mjOBJ_CAMERA, N.STEREO_CAMERAS)
         self.kinematics = ArmKinematics(m)
+        """The real arm's kinematics (the world's model, with its error if any)."""
+        self.nominal_kinematics = (
+            self.kinematics if self.arm_error is None
+            else ArmKinematics(nominal_arm_model(self.cfg))
+        )
+        """What the arm's control unit knows: the nominal model (the arm driver's)."""
         self.reset_home()
 
     # --- time stepping --------------------------------------------------------------------
@@ -195,6 +215,26 @@ class CellPhysics:
         p = self.data.mocap_pos[self._spot_mocap]
         return None if p[2] < LIGHT_SPOT_HIDDEN_BELOW_Z_M else p.copy()
 
+    # --- lamps and the specular probe ------------------------------------------------------
+
+    def set_light_level(self, level: float) -> None:
+        """The lamps' brightness relative to nominal (1.0); every renderer that mirrors
+        ``mocap_pos`` scales its images by it (:mod:`sim_robot.render`)."""
+        level = float(level)
+        if not 0.0 <= level <= 10.0:
+            raise ValueError(f"light level must be within 0..10 (1 = nominal), got {level}")
+        self.data.mocap_pos[self._level_mocap] = (level, 0.0, LIGHT_LEVEL_Z_M)
+
+    def light_level(self) -> float:
+        """The lamps' brightness relative to nominal."""
+        return float(self.data.mocap_pos[self._level_mocap][0])
+
+    def set_specular_probe(self, p_base_m: np.ndarray | None) -> None:
+        """Put the chrome probe sphere's centre at p (base frame, m), or park it (None)."""
+        p = SPECULAR_PROBE_PARK_M if p_base_m is None else np.asarray(p_base_m, dtype=float)
+        self.data.mocap_pos[self._probe_mocap] = p
+        mujoco.mj_forward(self.model, self.data)
+
     # --- objects --------------------------------------------------------------------------
 
     def place_body(self, body: str, pos_m: np.ndarray, quat_wxyz: np.ndarray | None = None) -> None:
@@ -231,7 +271,8 @@ class CellPhysics:
         return res.q
 
     def reset_home(self, settle_s: float = 0.2) -> None:
-        """Reset: tip at the ws centre (fingers down, 40 mm open), head nominal, spot hidden.
+        """Reset: tip at the ws centre (fingers down, 40 mm open), head nominal, spot hidden
+        (the light level back to nominal, the specular probe parked).
 
         Joint positions and servo targets are set directly, then the simulation runs
         ``settle_s`` seconds so that the objects come to rest on the table.

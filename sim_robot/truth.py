@@ -19,6 +19,11 @@ principal offset (a positive p_x moves the principal point LEFT, a positive p_y 
 measured, see the tests). The camera pose comes from ``data.cam_xpos`` /
 ``data.cam_xmat`` (MuJoCo camera frame x right, y up, looking along -z), so ``data`` must be
 forward-computed (``mj_forward`` or ``mj_kinematics`` + ``mj_camlight``).
+
+Lens distortion: the matrices stay linear (the pinhole camera); with a distorting lens
+(``SceneConfig.distortion_k1``) ``dist_coeffs`` carries OpenCV's coefficients
+(k1, k2, p1, p2, k3) and :meth:`CameraTruth.image_points` projects through them, which is
+where the rendered images show a point.
 """
 
 from __future__ import annotations
@@ -56,6 +61,23 @@ class CameraTruth:
     height_px: int
     focal_length_m: float
     pixel_pitch_m: float
+    dist_coeffs: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
+    """OpenCV's (k1, k2, p1, p2, k3) of the lens; zeros: a pinhole (P is exact then)."""
+
+    def image_points(self, X: np.ndarray) -> np.ndarray:
+        """Where the images show base-frame points (N, 3): P, then the lens distortion;
+        (N, 2) pixels (equal to ``project(P, X)`` without distortion)."""
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        k1, k2, p1, p2, k3 = self.dist_coeffs
+        x_cam = X @ self.R_cam_base.T + self.t
+        xy = x_cam[:, :2] / x_cam[:, 2:3]
+        r2 = (xy * xy).sum(axis=1, keepdims=True)
+        radial = 1.0 + k1 * r2 + k2 * r2**2 + k3 * r2**3
+        x, y = xy[:, :1], xy[:, 1:]
+        xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
+        yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+        K = self.K
+        return np.hstack([K[0, 0] * xd + K[0, 1] * yd + K[0, 2], K[1, 1] * yd + K[1, 2]])
 
     def depth(self, X: np.ndarray) -> np.ndarray:
         """Z-depth (distance along the optical axis) of base-frame points (N, 3) -> (N,)."""
@@ -85,8 +107,12 @@ def intrinsic_matrix(model: mujoco.MjModel, cam_id: int) -> np.ndarray:
     return np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
 
 
-def camera_matrices(model: mujoco.MjModel, data: mujoco.MjData, cam_name: str) -> CameraTruth:
-    """True K, pose and P of camera ``cam_name`` for the (forward-computed) state ``data``."""
+def camera_matrices(
+    model: mujoco.MjModel, data: mujoco.MjData, cam_name: str, distortion_k1: float = 0.0
+) -> CameraTruth:
+    """True K, pose and P of camera ``cam_name`` for the (forward-computed) state ``data``;
+    ``distortion_k1`` is the lens's radial distortion (``SceneConfig.distortion_k1`` for the
+    stereo cameras; the overhead camera has none)."""
     cid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, cam_name)
     if cid < 0:
         raise KeyError(f"no camera named {cam_name!r}")
@@ -111,6 +137,7 @@ def camera_matrices(model: mujoco.MjModel, data: mujoco.MjData, cam_name: str) -
         height_px=h,
         focal_length_m=float(model.cam_intrinsic[cid][0]),
         pixel_pitch_m=sw / w if sw > 0 else float("nan"),
+        dist_coeffs=(float(distortion_k1), 0.0, 0.0, 0.0, 0.0),
     )
 
 

@@ -12,19 +12,25 @@ takes time and "done" means settled. It publishes
 ``--time-scale 1`` runs in real time (default); ``--time-scale 0`` runs as fast as the
 machine allows (experiments), idling while nothing moves.
 
+The world is the real cell: ``--realism on`` (or element names, ``--kinematic-error-scale``,
+``--light-drift``) gives its arm a kinematic error the arm driver's nominal model does not
+know, and lamps whose level changes (``SimControl.light_scale``, ``light_drift``); the level
+reaches the cameras through ``mocap_pos`` (:mod:`sim_robot.scene.objects`).
+
 Run: ``python -m sim_robot.world --connect tcp/127.0.0.1:7447 --cell sim``.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import logging
+import math
 import queue
 import signal
 import threading
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import mujoco
@@ -43,8 +49,9 @@ from protocol.messages import (
     vec3,
 )
 from sim_robot import names
+from sim_robot.motion import SETTLE_QD, Trajectory, arm_settled
 from sim_robot.physics import CellPhysics
-from sim_robot.scene import SceneConfig
+from sim_robot.scene import RealismError, SceneConfig
 from sim_robot.truth import camera_matrices
 from vservo.runtime import base_parser, setup_logging
 from vservo.runtime.env import read_env
@@ -52,36 +59,10 @@ from vservo.runtime.env import read_env
 log = logging.getLogger("vservo.world")
 
 
-def min_jerk(tau: float) -> float:
-    """Position fraction of a rest-to-rest minimum-jerk move at normalised time ``tau``."""
-    t = min(max(tau, 0.0), 1.0)
-    return t * t * t * (10.0 - 15.0 * t + 6.0 * t * t)
-
-
-@dataclass
-class Trajectory:
-    """A rest-to-rest move of a vector of axes, in simulated time."""
-
-    start: np.ndarray
-    goal: np.ndarray
-    t0: float
-    duration: float
-    goal_id: int
-
-    def at(self, t: float) -> np.ndarray:
-        if self.duration <= 0.0:
-            return self.goal.copy()
-        return self.start + (self.goal - self.start) * min_jerk((t - self.t0) / self.duration)
-
-    def running(self, t: float) -> bool:
-        return t < self.t0 + self.duration
-
-
 class World:
     """Steps the physics, applies goals, publishes state. Thread-safe goal intake."""
 
-    SETTLE_QD = 2e-3
-    """rad/s (or m/s for the gripper): below this an axis whose trajectory ended is settled."""
+    SETTLE_QD = SETTLE_QD  # the gripper and head use it too
 
     def __init__(
         self,
@@ -121,6 +102,9 @@ class World:
         self._driver_gone = False
         self.halts = 0
         self._light: np.ndarray | None = None
+        self.light_scale = 1.0
+        """The lamps' brightness relative to nominal, before the drift."""
+        self.light_drift = self.ph.cfg.light_drift
         m = self.ph.model
         J = mujoco.mjtObj.mjOBJ_JOINT
         self._grip_dof = np.array(
@@ -213,10 +197,20 @@ class World:
         elif msg.light_spot_base_m is not None:
             self._light = np.array(msg.light_spot_base_m)
             self.ph.set_light_spot(self._light)
+        if msg.light_scale is not None:
+            self.light_scale = float(msg.light_scale)
+        if msg.light_drift is not None:
+            self.light_drift = float(msg.light_drift)
 
     # -------------------------------------------------------------- loop
 
+    def light_level(self, t: float) -> float:
+        """The lamps' level at simulated time ``t``: the set scale times the slow drift."""
+        period = self.ph.cfg.light_drift_period_s
+        return self.light_scale * (1.0 + self.light_drift * math.sin(2 * math.pi * t / period))
+
     def _apply(self, t: float) -> None:
+        self.ph.set_light_level(self.light_level(t))
         self.ph.set_arm_targets(self.arm.at(t))
         self.ph.set_gripper_target(float(self.grip.at(t)[0]))
         pan, tilt, verg = self.head.at(t)
@@ -234,7 +228,7 @@ class World:
         return np.array([qd[0], qd[1], qd[2:].max()]) if qd.size > 3 else qd
 
     def _moving(self, t: float) -> tuple[bool, bool, bool]:
-        arm = self.arm.running(t) or float(np.abs(self.ph.arm_qd()).max()) > self.SETTLE_QD
+        arm = not arm_settled(self.ph, self.arm, t)
         grip = self.grip.running(t) or abs(self._gripper_qd()) > self.SETTLE_QD
         head = self.head.running(t) or float(np.abs(self._head_qd()).max()) > self.SETTLE_QD
         return arm, grip, head
@@ -282,7 +276,7 @@ class World:
     def truth(self, stamp_ns: int) -> TruthState:
         cams = []
         for name in (names.CAM_LEFT, names.CAM_RIGHT):
-            ct = camera_matrices(self.ph.model, self.ph.data, name)
+            ct = camera_matrices(self.ph.model, self.ph.data, name, self.ph.cfg.distortion_k1)
             cams.append(
                 TruthCamera(
                     name=name,
@@ -290,6 +284,7 @@ class World:
                     K=ct.K.ravel().tolist(),
                     centre_base_m=tuple(ct.C_base_m.tolist()),  # type: ignore[arg-type]
                     axis_base=tuple(ct.axis_base.tolist()),
+                    dist_coeffs=ct.dist_coeffs,
                 )
             )  # type: ignore[arg-type]
         p, _ = self.ph.hand_tip_pose()
@@ -303,6 +298,7 @@ class World:
             light_spot_base_m=None if self._light is None else tuple(self._light.tolist()),  # type: ignore[arg-type]
             ws_centre_base_m=tuple(cfg.ws_centre_base_m),  # type: ignore[arg-type]
             ws_size_m=vec3(cfg.ws_size_m),
+            light_scale=self.ph.light_level(),
         )
 
     def run(self, stop: threading.Event) -> None:
@@ -364,7 +360,56 @@ def build_parser() -> argparse.ArgumentParser:
         help="1 = real time, 0 = as fast as possible, 0.5 = half speed",
     )
     p.add_argument("--publish-hz", type=float, default=100.0)
+    p.add_argument(
+        "--realism",
+        default=None,
+        help="the real cell's elements: on, off or names, comma separated (antialias, "
+        "shadows, texture, specular, fingers, sensor, distortion, drift, kinematic; default: "
+        "sim_robot.scene.realism.DEFAULT_REALISM); the world applies the arm's kinematic "
+        "error, the finger end faces and the light drift, the cameras the rest",
+    )
+    p.add_argument(
+        "--kinematic-error-seed",
+        type=int,
+        default=None,
+        help="seed of the arm's kinematic error (default 0)",
+    )
+    p.add_argument(
+        "--kinematic-error-scale",
+        type=float,
+        default=None,
+        help="size of the arm's kinematic error: 1 = a typical uncalibrated arm (0.5-2 mm at "
+        "the hand), 0 = exact (default: 1 with the kinematic element on, else 0)",
+    )
+    p.add_argument(
+        "--light-scale",
+        type=float,
+        default=1.0,
+        help="the lamps' brightness relative to nominal at start",
+    )
+    p.add_argument(
+        "--light-drift",
+        type=float,
+        default=None,
+        help="amplitude (fraction) of the lamps' slow drift over 120 s (default: 0.05 with the "
+        "drift element on, else 0)",
+    )
     return p
+
+
+def scene_config(args: argparse.Namespace) -> SceneConfig:
+    """The world's cell from its flags: ``--realism`` first, then the per-element flags."""
+    cfg = SceneConfig() if args.realism is None else SceneConfig().with_realism(args.realism)
+    over: dict[str, Any] = {}
+    if args.kinematic_error_seed is not None:
+        over["kinematic_error_seed"] = args.kinematic_error_seed
+    if args.kinematic_error_scale is not None:
+        over["kinematic_error_scale"] = args.kinematic_error_scale
+    if args.light_drift is not None:
+        over["light_drift"] = args.light_drift
+    if not 0.0 <= args.light_scale <= 10.0:
+        raise RealismError(f"--light-scale must be within 0..10, got {args.light_scale}")
+    return dataclasses.replace(cfg, **over)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -376,11 +421,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    physics = CellPhysics(SceneConfig())
+    try:
+        cfg = scene_config(args)
+    except RealismError as exc:
+        log.error("%s", exc)
+        return 2
+    physics = CellPhysics(cfg)
     physics.reset_home()
+    if physics.arm_error is not None:
+        log.info("arm kinematic error (seed %d, scale %g): %s", cfg.kinematic_error_seed,
+                 cfg.kinematic_error_scale, physics.arm_error.summary())
     bus = Bus(read_env().bus_config(args.connect, args.zenoh_config), CellKeys(args.cell), "world")
     try:
         world = World(bus, physics, time_scale=args.time_scale, publish_hz=args.publish_hz)
+        world.light_scale = args.light_scale
         bus.declare_token(bus.keys.alive("world"))
         log.info("world up on cell %r (time scale %s)", args.cell, args.time_scale)
         world.run(stop)

@@ -90,12 +90,17 @@ class SimActuate(Message, kw_only=True):
 
 
 class SimControl(Message, kw_only=True):
-    """Experiment-side scene changes (the light spot); never sent by a service."""
+    """Experiment-side scene changes (the light spot, the lamps); never sent by a service."""
 
     header: Header
     light_spot_base_m: Vec3 | None = None
     hide_light_spot: bool = False
     reset_home: bool = False
+    light_scale: Annotated[float, Meta(ge=0, le=10)] | None = None
+    """Dim or brighten the lamps: their brightness relative to nominal (1.0); None: keep."""
+    light_drift: Annotated[float, Meta(ge=0, lt=1)] | None = None
+    """Amplitude (fraction) of a slow sinusoidal drift of the lamps around ``light_scale``
+    (period: the world's ``light_drift_period_s``, 120 s simulated); 0 stops it; None: keep."""
 
 
 class TruthCamera(Message, kw_only=True):
@@ -105,6 +110,9 @@ class TruthCamera(Message, kw_only=True):
     K: Annotated[list[float], Meta(min_length=9, max_length=9)]
     centre_base_m: Vec3
     axis_base: Vec3
+    dist_coeffs: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
+    """The lens's distortion, OpenCV's (k1, k2, p1, p2, k3); P and K stay the linear
+    (pinhole) camera. Zeros: no distortion."""
 
 
 class TruthState(Message, kw_only=True):
@@ -118,3 +126,5 @@ class TruthState(Message, kw_only=True):
     light_spot_base_m: Vec3 | None = None
     ws_centre_base_m: Vec3 = (0.0, 0.0, 0.0)
     ws_size_m: Vec3 = (0.0, 0.0, 0.0)
+    light_scale: float = 1.0
+    """The lamps' brightness relative to nominal at this instant (drift included)."""

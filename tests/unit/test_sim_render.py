@@ -16,13 +16,13 @@ import pytest
 from sim_robot import names as N
 from sim_robot.physics import CellPhysics
 from sim_robot.render import StereoRenderer
-from sim_robot.scene import ws_corners
+from sim_robot.scene import SceneConfig, ws_corners
 from sim_robot.truth import CameraTruth, camera_matrices, project
 
 
 @pytest.fixture(scope="module")
 def cell() -> Iterator[tuple[CellPhysics, StereoRenderer]]:
-    ph = CellPhysics()
+    ph = CellPhysics(SceneConfig().with_realism("off"))  # the idealised cell's images
     r = StereoRenderer(ph.model, ph.cfg)
     yield ph, r
     r.close()

@@ -29,7 +29,7 @@ from sim_robot.truth import camera_matrices
 
 @pytest.fixture(scope="module")
 def ph() -> CellPhysics:
-    return CellPhysics()
+    return CellPhysics(SceneConfig().with_realism("off"))  # knife edges, no kinematic error
 
 
 def _id(m: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
@@ -38,7 +38,7 @@ def _id(m: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
 
 def test_model_loads_fast_and_all_names_resolve() -> None:
     t0 = time.perf_counter()
-    m = load_model()
+    m = load_model(SceneConfig().with_realism("off"))
     assert time.perf_counter() - t0 < 0.5
     assert "<mujoco" in build_scene_xml(SceneConfig())
     J, B, C = mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_CAMERA
