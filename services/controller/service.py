@@ -12,7 +12,6 @@ import argparse
 import logging
 import os
 import threading
-import time
 
 from protocol.bus import Refusal, RemoteError, RequestTimeout
 from protocol.messages import JobReply, JobRequest
@@ -23,6 +22,7 @@ from vservo import calib
 from vservo.errors import CalibrationError, UnknownNameError, VservoError
 from vservo.runtime import Service
 from vservo.runtime.client import CellClient, CommandRejected
+from vservo.runtime.rundir import run_dir_name
 
 log = logging.getLogger("vservo.controller")
 
@@ -57,9 +57,7 @@ class ControllerService(Service):
         if not self.busy.acquire(blocking=False):
             raise Refusal(f"busy: job {self.current!r} is running", "rejected")
         self.current = req.job
-        run_dir = req.run_dir or os.path.join(
-            self.cfg.runs_dir, time.strftime("%Y%m%d-%H%M%S") + f"-{req.job}"
-        )
+        run_dir = req.run_dir or os.path.join(self.cfg.runs_dir, run_dir_name(req.job))
         ctx = JobContext(
             client=self.client,
             run_dir=run_dir,
