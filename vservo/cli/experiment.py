@@ -19,7 +19,7 @@ from vservo.cli.groups import option_groups
 from vservo.runtime.rundir import make_run_dir
 
 if TYPE_CHECKING:
-    from vservo.lab.section10 import Row, Variant
+    from vservo.lab.section10 import GoalSpec, Row, Variant
 
 __all__ = ["RowOptions", "RunOptions", "experiment_app", "run_section10"]
 
@@ -85,9 +85,11 @@ def run_section10(
     variants: str | tuple[Variant, ...],
     run: RunOptions,
     title: str = "",
+    goal: GoalSpec | None = None,
 ) -> None:
     """Check the parameters (exit 2 before anything moves), run the rows, write and print the
-    results. ``variants`` is a name of ``section10.VARIANTS`` or the variants themselves."""
+    results. ``variants`` is a name of ``section10.VARIANTS`` or the variants themselves;
+    ``goal`` None: the working-space centre."""
     from vservo.lab import section10 as s10
 
     if isinstance(variants, str):
@@ -105,6 +107,7 @@ def run_section10(
         time_scale=run.time_scale,
         record=run.record,
         render_samples=run.render_samples,
+        goal=goal or s10.GoalSpec(),
     )
     try:
         s10.preflight(rows, cfg)
@@ -223,14 +226,36 @@ def experiment_servo(
     adaptive_law: Annotated[
         str, typer.Option(help="approach: 0.9 far from the goal, s near it; visp: inverse")
     ] = "approach",
+    goal: Annotated[
+        str,
+        typer.Option(
+            help="goal X,Y,Z in metres, base frame, inside the working space shrunk by 20 mm"
+            " (X 0.47..0.63, Y -0.18..0.18, Z 0.37..0.53); default: the working-space centre"
+        ),
+    ] = "",
+    random_goals: Annotated[
+        bool,
+        typer.Option(
+            help="a seeded (--seed) random goal per trial, uniform in the working space shrunk"
+            " by 20 mm, each with its own random start place"
+        ),
+    ] = False,
     run: RunOptions = RunOptions(camera="auto"),
 ) -> None:
-    """Any row: disturbance, s, samples, eta, options, trials; e.g. --pan-deg 7 --s 0.6."""
+    """Any row: disturbance, s, samples, eta, options, trials, goals; e.g. --pan-deg 7 --s 0.6,
+    --goal 0.47,-0.17,0.38 or --random-goals --trials 20."""
     from vservo.lab import section10 as s10
 
     d = s10.Disturbance(pan_deg, tilt_deg, focal_delta_mm)
     if adaptive_law not in ("approach", "visp"):
         raise typer.BadParameter("--adaptive-law must be approach or visp")
+    goal_m: tuple[float, float, float] | None = None
+    if goal:
+        xyz = _csv(goal, float, "--goal", "three numbers X,Y,Z in metres")
+        if len(xyz) != 3:
+            raise typer.BadParameter(f"--goal must be three numbers X,Y,Z in metres, got {goal!r}")
+        goal_m = (xyz[0], xyz[1], xyz[2])
+    goals = s10.GoalSpec(base_m=goal_m, random=random_goals)
     variant = s10.Variant("custom", broyden, adaptive, adaptive_law)
     row = s10.Row(
         key=f"{d.label()}, s = {s:g}, {samples} samples",
@@ -245,5 +270,16 @@ def experiment_servo(
             stop_mm=None if fixed_cycles else stop_mm,
         ),
     )
-    run_section10("servo", [row], trials=trials, seed=seed, variants=(variant,), run=run,
-                  title=f"Servo: {row.key}, {variant.label}")
+    title = f"Servo: {row.key}, {variant.label}"
+    if not goals.centre:
+        title += f", {goals.label()}"
+    run_section10(
+        "servo",
+        [row],
+        trials=trials,
+        seed=seed,
+        variants=(variant,),
+        run=run,
+        title=title,
+        goal=goals,
+    )

@@ -1,5 +1,6 @@
-"""Section 10's settings: the goal, the ranges refused before anything moves, a head
-disturbance, a controller variant, a row's servo and the benchmark's configuration."""
+"""Section 10's settings: the ranges refused before anything moves, a head disturbance, a
+controller variant, a row's servo and the benchmark's configuration (with its goals,
+:mod:`.goals`)."""
 
 from __future__ import annotations
 
@@ -8,10 +9,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
-from vservo.cell import WORKING_SPACE
-from vservo.errors import ConfigError
+from vservo.lab.section10.errors import Section10Error
+from vservo.lab.section10.goals import GOAL_BASE_M, GoalSpec, validate_goal
 
 __all__ = [
     "FOCAL_DELTA_MM",
@@ -35,7 +34,6 @@ __all__ = [
     "validate",
 ]
 
-GOAL_BASE_M = np.array(WORKING_SPACE.centre_base_m)
 NOMINAL_FOCAL_M = 0.017
 
 # Ranges refused before anything moves (the head driver's own limits apply on top).
@@ -51,10 +49,6 @@ OVERSTEER_NOISE_MM = 0.3
 """World-error changes below this are noise (detection jitter, arm settling), not steering."""
 OVERSTEER_COUPLING = 0.1
 """... and so are changes along one coordinate below this fraction of the error's norm."""
-
-
-class Section10Error(ConfigError):
-    """A benchmark parameter is out of range; raised before anything moves."""
 
 
 @dataclass(frozen=True)
@@ -173,6 +167,8 @@ class BenchConfig:
     render_samples: int = 4
     """MSAA samples per pixel (``VSERVO_RENDER_SAMPLES``): a sensor integrates over each
     pixel, a point-sampled render would pixel-lock the fingers' edges (see the README)."""
+    goal: GoalSpec = field(default_factory=GoalSpec)
+    """Where the hand is sent: the working-space centre, a fixed goal or random goals."""
 
 
 def validate(rows: Sequence[Row], cfg: BenchConfig) -> None:
@@ -189,6 +185,7 @@ def validate(rows: Sequence[Row], cfg: BenchConfig) -> None:
         raise Section10Error("no controller variant selected")
     if not 0 <= cfg.render_samples <= 16:
         raise Section10Error(f"--render-samples must be in [0, 16], got {cfg.render_samples}")
+    validate_goal(cfg.goal)
     for r in rows:
         sp, d = r.spec, r.disturbance
         where = f"row {r.key!r}"

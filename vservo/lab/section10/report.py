@@ -13,6 +13,8 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
+from vservo.lab.section10.goal_report import goal_sentence, goals_markdown, goals_vary, plot_goals
+
 __all__ = [
     "cycles_text",
     "markdown",
@@ -62,7 +64,7 @@ def markdown(res: dict[str, Any]) -> str:
         f"{cfg['trials']} trials per row from seeded random start places (seed {cfg['seed']}),"
         f" {cfg['camera']} cameras, image noise sigma {cfg['noise_sigma']:g} grey levels,"
         f" {cfg.get('render_samples', 0)} samples per pixel,"
-        f" goal = working-space centre (light spot). Errors |true hand tip - goal| in mm,"
+        f" {goal_sentence(res)}. Errors |true hand tip - goal| in mm,"
         " per coordinate (dX, dY, dZ): median / max over the trials; cycles median / max;"
         " ok = trials that met the criterion."
     )
@@ -155,6 +157,7 @@ def markdown(res: dict[str, Any]) -> str:
     ]
     for key, v, f in fails:
         lines.append(f"* {key} [{labels[v]}], trial {f['trial']}: {f['cause']}")
+    lines += goals_markdown(res)
     geo = res.get("geometry", {})
     if geo:
         lines += [
@@ -172,6 +175,12 @@ def markdown(res: dict[str, Any]) -> str:
                 f" {g['half_fov_deg'][1]:.1f} | {g['goal_off_axis_deg'][0]:.1f},"
                 f" {g['goal_off_axis_deg'][1]:.1f} | {g['workspace_off_axis_deg']:.1f} |"
             )
+        if (cfg.get("goal") or {}).get("random"):
+            lines += [
+                "",
+                "(With random goals the goal columns are the working-space centre's;"
+                " every goal was checked in view of both cameras before anything moved.)",
+            ]
     lines += ["", f"Wall time {res.get('wall_s', '-')} s."]
     return "\n".join(lines) + "\n"
 
@@ -232,7 +241,8 @@ def save_json(res: dict[str, Any], run_dir: str, name: str) -> None:
 
 
 def write_outputs(res: dict[str, Any], run_dir: str, docs_dir: str | None = None) -> list[str]:
-    """JSON, markdown and PNG into ``run_dir`` (and the PNG and markdown to ``docs_dir``)."""
+    """JSON, markdown and PNG into ``run_dir`` (and the PNG and markdown to ``docs_dir``);
+    a goal other than the centre adds ``<name>_goals.png`` (final error vs goal place)."""
     name = res["experiment"]
     save_json(res, run_dir, name)
     md = os.path.join(run_dir, f"{name}.md")
@@ -241,9 +251,12 @@ def write_outputs(res: dict[str, Any], run_dir: str, docs_dir: str | None = None
     png = os.path.join(run_dir, f"{name}.png")
     plot(res, png)
     out = [os.path.join(run_dir, f"{name}.json"), md, png]
+    if goals_vary(res):
+        out.append(os.path.join(run_dir, f"{name}_goals.png"))
+        plot_goals(res, out[-1])
     if docs_dir:
         os.makedirs(docs_dir, exist_ok=True)
-        for p in (md, png):
+        for p in (md, *out[2:]):
             shutil.copy(p, os.path.join(docs_dir, os.path.basename(p)))
     return out
 

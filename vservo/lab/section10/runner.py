@@ -14,7 +14,6 @@ from rich.console import Console
 
 from vservo.lab.lab import Lab
 from vservo.lab.section10.config import (
-    GOAL_BASE_M,
     MIN_START_DISTANCE_M,
     OVERSTEER_COUPLING,
     OVERSTEER_NOISE_MM,
@@ -22,10 +21,11 @@ from vservo.lab.section10.config import (
     Row,
     Section10Error,
 )
+from vservo.lab.section10.goals import goal_box
 from vservo.lab.section10.report import cycles_text, save_json, tri_text
 from vservo.lab.section10.stats import summarize
 from vservo.lab.section10.trials import Bench
-from vservo.lab.section10.views import preflight
+from vservo.lab.section10.views import Plan, preflight
 from vservo.launch.launcher import CellLauncher
 from vservo.runtime.rundir import stamp_iso
 
@@ -42,9 +42,12 @@ def run_rows(
     lab: Lab | None = None,
 ) -> dict[str, Any]:
     """Validate, start a cell (or use ``lab``'s), calibrate once per sample count at the
-    nominal head, run every row's trials; everything refusable is refused first."""
+    nominal head, run every row's trials (trial i of every row and controller: goal i from
+    start place i); everything refusable is refused first."""
     console = console or Console(stderr=True)
-    camera, views, starts, refused = preflight(rows, cfg)
+    plan = preflight(rows, cfg)
+    camera = plan.camera
+    box = goal_box(cfg.goal.margin_m)
     os.makedirs(run_dir, exist_ok=True)
     t_start = time.monotonic()
     result: dict[str, Any] = {
@@ -55,18 +58,22 @@ def run_rows(
             **{k: v for k, v in asdict(cfg).items() if k != "variants"},
             "camera": camera,
             "variants": [asdict(v) | {"label": v.label} for v in cfg.variants],
-            "goal_base_m": GOAL_BASE_M.tolist(),
+            "goal_base_m": None if cfg.goal.random else cfg.goal.fixed_m().tolist(),
+            "goal_label": cfg.goal.label(),
+            "goal_box_base_m": [box.lo.tolist(), box.hi.tolist()],
             "min_start_distance_mm": MIN_START_DISTANCE_M * 1e3,
             "oversteer_noise_mm": OVERSTEER_NOISE_MM,
             "oversteer_coupling": OVERSTEER_COUPLING,
-            "start_draws_refused_for_view": refused,
+            "start_draws_refused_for_view": plan.refused_starts,
+            "goal_draws_refused_for_view": plan.refused_goals,
         },
-        "geometry": {k: v.summary() for k, v in views.items()},
-        "start_places_base_m": starts.tolist(),
+        "geometry": {k: v.summary() for k, v in plan.views.items()},
+        "goals_base_m": plan.goals.tolist(),
+        "start_places_base_m": plan.starts.tolist(),
         "rows": [],
     }
     if lab is not None:
-        _run_on(lab, name, rows, cfg, camera, starts, result, run_dir, console)
+        _run_on(lab, name, rows, cfg, camera, plan, result, run_dir, console)
     else:
         launcher = CellLauncher(
             run_dir,
@@ -80,7 +87,7 @@ def run_rows(
             launcher.start()
         lb = Lab(launcher.endpoint, launcher.cell, run_dir)
         try:
-            _run_on(lb, name, rows, cfg, camera, starts, result, run_dir, console)
+            _run_on(lb, name, rows, cfg, camera, plan, result, run_dir, console)
         finally:
             lb.close()
             launcher.stop()
@@ -101,7 +108,7 @@ def _run_on(
     rows: Sequence[Row],
     cfg: BenchConfig,
     camera: str,
-    starts: np.ndarray,
+    plan: Plan,
     result: dict[str, Any],
     run_dir: str,
     console: Console,
@@ -122,7 +129,7 @@ def _run_on(
         bench.calibrate(n)
     result["calibrations"] = {str(k): v for k, v in bench.calibrations.items()}
     for ri, row in enumerate(rows):
-        result["rows"].append(_run_row(bench, ri, row, cfg, starts, console))
+        result["rows"].append(_run_row(bench, ri, row, cfg, plan.goals, plan.starts, console))
         save_json(result, run_dir, name)  # partial results survive an interruption
 
 
@@ -131,13 +138,14 @@ def _run_row(
     ri: int,
     row: Row,
     cfg: BenchConfig,
+    goals: np.ndarray,
     starts: np.ndarray,
     console: Console,
 ) -> dict[str, Any]:
     cal = bench.calibrations[row.samples]["path"]
     t0 = time.monotonic()
     head = bench.disturb(row.disturbance) if not row.disturbance.none else bench.head0
-    bench.lb.light_spot(GOAL_BASE_M)
+    bench.show_goal(goals[0])
     out: dict[str, Any] = {
         "key": row.key,
         "samples": row.samples,
@@ -149,13 +157,17 @@ def _run_row(
     }
     try:
         if cfg.look_and_move:
-            out["look_and_move"] = bench.look_and_move(cal, starts[0], f"r{ri}-look_and_move")
+            out["look_and_move"] = bench.look_and_move(
+                cal, starts[0], f"r{ri}-look_and_move", goals[0]
+            )
         for v in cfg.variants:
             trials = []
-            for i, p in enumerate(starts):
-                tr = bench.trial(cal, row.spec, v, p, f"r{ri}-{v.name}-{i:03d}")
+            for i, (g, p) in enumerate(zip(goals, starts, strict=True)):
+                tr = bench.trial(cal, row.spec, v, p, f"r{ri}-{v.name}-{i:03d}", g)
                 trials.append(tr)
-                console.print(f"  {row.key} [{v.name}] trial {i}: {_trial_text(tr)}")
+                console.print(
+                    f"  {row.key} [{v.name}] trial {i}: {_trial_text(tr, not cfg.goal.centre)}"
+                )
             out["variants"][v.name] = {
                 "label": v.label,
                 "summary": summarize(trials),
@@ -169,14 +181,19 @@ def _run_row(
     return out
 
 
-def _trial_text(t: dict[str, Any]) -> str:
+def _trial_text(t: dict[str, Any], with_goal: bool = False) -> str:
+    """The stop's cycles and error; ``with_goal``: also the goal and the controller's end."""
+    goal = ""
+    if with_goal:
+        goal = "goal (" + ", ".join(f"{v:.3f}" for v in t["goal_base_m"]) + ") m: "
     if not t["success"]:
-        return f"[red]failed[/]: {t['cause'][:160]}"
+        return f"{goal}[red]failed[/]: {t['cause'][:160]}"
     e = t["stop_error_mm"]
-    return (
-        f"{t['stop_cycle']} cycles, ({abs(e[0]):.2f}, {abs(e[1]):.2f}, {abs(e[2]):.2f}) mm"
-        f" [{t['wall_s']:.1f} s]"
-    )
+    txt = f"{goal}{t['stop_cycle']} cycles, ({abs(e[0]):.2f}, {abs(e[1]):.2f}, {abs(e[2]):.2f}) mm"
+    if with_goal and t["end_error_mm"] is not None:
+        f = t["end_error_mm"]
+        txt += f"; end {t['end_cycle']}: ({abs(f[0]):.2f}, {abs(f[1]):.2f}, {abs(f[2]):.2f}) mm"
+    return txt + f" [{t['wall_s']:.1f} s]"
 
 
 def _row_text(r: dict[str, Any]) -> str:

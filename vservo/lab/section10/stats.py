@@ -70,9 +70,11 @@ def evaluate_trial(
     message: str,
     spec: ServoSpec,
     t0: float,
+    goal: np.ndarray = GOAL_BASE_M,
 ) -> dict[str, Any]:
     """The trial's figures: the paper's stop (first cycle under ``stop_mm``, or the fixed
-    cycle count) and the controller's end, and whether it oversteered."""
+    cycle count) and the controller's end, and whether it oversteered. ``cycles[k]
+    ["error_mm"]`` is the true hand tip minus ``goal`` (this trial's), per coordinate."""
     E = np.array([c["error_mm"] for c in cycles]) if cycles else np.zeros((0, 3))
     stop: int | None = None
     cause = ""
@@ -98,8 +100,9 @@ def evaluate_trial(
     over, grow = steering(E) if len(E) > 1 else (False, False)
     last = len(cycles) - 1
     return {
+        "goal_base_m": np.asarray(goal, dtype=float).tolist(),
         "start_base_m": start.tolist(),
-        "start_distance_mm": float(np.linalg.norm(start - GOAL_BASE_M) * 1e3),
+        "start_distance_mm": float(np.linalg.norm(start - goal) * 1e3),
         "success": stop is not None,
         "cause": cause,
         "controller": {"ok": job_ok, "status": rec.get("status"), "reason": rec.get("reason")},

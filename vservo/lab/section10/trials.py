@@ -1,5 +1,6 @@
-"""One trial on a running cell: the bench (nominal head, calibrations, disturbance, goal),
-a servo from a start place, and its world error at every cycle from ground truth."""
+"""One trial on a running cell: the bench (nominal head, calibrations, disturbance, the
+light spot at the goal), a servo from a start place onto a goal, and its world error
+against that goal at every cycle from ground truth."""
 
 from __future__ import annotations
 
@@ -49,6 +50,18 @@ class Bench:
         self.console = console
         self.head0: HeadState = lb.client.head_state()
         self.calibrations: dict[int, dict[str, Any]] = {}
+        self.spot_base_m: np.ndarray | None = None
+        """Where this bench last put the light spot (None: hidden, or not put yet)."""
+
+    def show_goal(self, goal: np.ndarray | None) -> None:
+        """Put the light spot at ``goal`` (None: hide it) and wait until the world shows it.
+        A goal where this bench already put the spot costs nothing (one trial after another
+        onto the same goal); hiding always asks the world (the cell may have had a spot)."""
+        shown = self.spot_base_m
+        if goal is not None and shown is not None and np.array_equal(goal, shown):
+            return
+        self.lb.light_spot(goal)
+        self.spot_base_m = None if goal is None else np.array(goal, dtype=float)
 
     def calibrate(self, samples: int) -> dict[str, Any]:
         """Calibrate (M1, M2 by the DLT; no axes: Section 10 needs only M) at the head now."""
@@ -56,7 +69,7 @@ class Bench:
             return self.calibrations[samples]
         path = os.path.join(self.run_dir, f"calibration_{samples}.json")
         t0 = time.monotonic()
-        self.lb.light_spot(None)
+        self.show_goal(None)
         reply = self.lb.client.job(
             "calibrate",
             {"samples": samples, "output": path, "axes": False, "sharp_view": False},
@@ -103,8 +116,12 @@ class Bench:
         reply = self.lb.client.move_to(p)
         return int(reply.done_ns)
 
-    def look_and_move(self, cal: str, start: np.ndarray, tag: str) -> dict[str, Any]:
-        """The ultimate look-and-move baseline from ``start``: its error against truth."""
+    def look_and_move(
+        self, cal: str, start: np.ndarray, tag: str, goal: np.ndarray = GOAL_BASE_M
+    ) -> dict[str, Any]:
+        """The ultimate look-and-move baseline from ``start`` onto ``goal`` (the light spot
+        is put there): its error against truth."""
+        self.show_goal(goal)
         self.move(start)
         d = os.path.join(self.run_dir, "trials", tag)
         reply = self.lb.client.job("look_and_move", {"calibration": cal}, run_dir=d)
@@ -113,12 +130,10 @@ class Bench:
         if os.path.exists(path):
             with open(path) as fh:
                 rec = json.load(fh)
-            out["triangulated_error_mm"] = (
-                (np.array(rec["goal_base_m"]) - GOAL_BASE_M) * 1e3
-            ).tolist()
+            out["triangulated_error_mm"] = ((np.array(rec["goal_base_m"]) - goal) * 1e3).tolist()
             if rec.get("ok"):
                 t = truth_after(self.lb, int(rec["final_done_ns"]))
-                out["error_mm"] = err_mm(t).tolist()
+                out["error_mm"] = err_mm(t, goal).tolist()
             else:
                 out["cause"] = rec.get("reason", reply.message)
         else:
@@ -126,27 +141,35 @@ class Bench:
         return out
 
     def trial(
-        self, cal: str, spec: ServoSpec, variant: Variant, start: np.ndarray, tag: str
+        self,
+        cal: str,
+        spec: ServoSpec,
+        variant: Variant,
+        start: np.ndarray,
+        tag: str,
+        goal: np.ndarray = GOAL_BASE_M,
     ) -> dict[str, Any]:
-        """One servo from ``start`` onto the goal; its world error at every cycle."""
+        """One servo from ``start`` onto ``goal`` (the light spot is put there); its world
+        error against ``goal`` at every cycle."""
         t0 = time.monotonic()
+        self.show_goal(goal)
         try:
             done0 = self.move(start)
         except CommandRejected as exc:
-            return _failed_trial(start, f"start place refused: {exc}", t0)
+            return _failed_trial(start, f"start place refused: {exc}", t0, goal)
         d = os.path.join(self.run_dir, "trials", tag)
         reply = self.lb.client.job("servo_spot", spec.job_params(cal, variant), run_dir=d)
         path = os.path.join(d, "servo_spot.json")
         if not os.path.exists(path):
             # The job failed before its first cycle (e.g. the goal not seen at the start).
-            return _failed_trial(start, failure_cause(reply.message), t0)
+            return _failed_trial(start, failure_cause(reply.message), t0, goal)
         with open(path) as fh:
             rec = json.load(fh)
         cycles = []
         for c in rec["cycles"]:
             done = int(c["stamps"].get("done_ns", 0)) or done0
             t = truth_after(self.lb, done)
-            e = err_mm(t)
+            e = err_mm(t, goal)
             cycles.append(
                 {
                     "cycle": c["cycle"],
@@ -159,12 +182,14 @@ class Bench:
                     "jacobian_note": c.get("jacobian_note", ""),
                 }
             )
-        return evaluate_trial(start, cycles, rec, reply.ok, reply.message, spec, t0)
+        return evaluate_trial(start, cycles, rec, reply.ok, reply.message, spec, t0, goal)
 
 
-def _failed_trial(start: np.ndarray, cause: str, t0: float) -> dict[str, Any]:
+def _failed_trial(start: np.ndarray, cause: str, t0: float, goal: np.ndarray) -> dict[str, Any]:
     return {
+        "goal_base_m": np.asarray(goal, dtype=float).tolist(),
         "start_base_m": start.tolist(),
+        "start_distance_mm": float(np.linalg.norm(start - goal) * 1e3),
         "success": False,
         "cause": cause,
         "cycles": [],

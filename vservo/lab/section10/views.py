@@ -1,5 +1,5 @@
 """What the disturbed cameras see, from the scene model (ground truth, experiment side),
-and everything checked before anything moves: parameters, cameras, start places."""
+and everything checked before anything moves: parameters, cameras, goals, start places."""
 
 from __future__ import annotations
 
@@ -21,11 +21,14 @@ from vservo.lab.section10.config import (
     Section10Error,
     validate,
 )
+from vservo.lab.section10.goals import GoalSpec, trial_goals
 from vservo.vs import project
 
 __all__ = [
+    "Plan",
     "ViewGeometry",
     "check_views",
+    "goal_in_view",
     "hand_points",
     "pick_camera",
     "preflight",
@@ -66,6 +69,14 @@ class ViewGeometry:
                 float(self.width_px - 1 - uv[:, 0].max()),
                 float(self.height_px - 1 - uv[:, 1].max()),
             )
+        return m
+
+    def point_margin_px(self, p: np.ndarray) -> float:
+        """Smallest distance (px) of the point ``p`` (3,) inside either image (< 0: outside)."""
+        m = float("inf")
+        for P in self.P:
+            u, v = project(P, np.asarray(p, dtype=float))
+            m = min(m, float(u), float(v), self.width_px - 1 - u, self.height_px - 1 - v)
         return m
 
     def summary(self) -> dict[str, Any]:
@@ -148,32 +159,57 @@ def view_geometry(camera: str, d: Disturbance, goal: np.ndarray = GOAL_BASE_M) -
     )
 
 
-def check_views(rows: Sequence[Row], camera: str) -> dict[str, ViewGeometry]:
-    """The geometry of every distinct disturbance; refuses one that loses the goal."""
+def goal_in_view(views: Sequence[ViewGeometry], p: np.ndarray) -> bool:
+    """The light spot at ``p`` and the fingers of a hand tip there at least
+    :data:`VIEW_MARGIN_PX` inside both images under every disturbance."""
+    return all(
+        v.point_margin_px(p) >= VIEW_MARGIN_PX and v.hand_margin_px(p) >= VIEW_MARGIN_PX
+        for v in views
+    )
+
+
+def _goal_text(goal: np.ndarray) -> str:
+    if np.allclose(goal, GOAL_BASE_M):
+        return "the goal (the working-space centre)"
+    return "the goal (" + ", ".join(f"{v:.3f}" for v in goal) + ") m"
+
+
+def check_views(
+    rows: Sequence[Row], camera: str, goal: np.ndarray = GOAL_BASE_M
+) -> dict[str, ViewGeometry]:
+    """The geometry of every distinct disturbance (its goal figures for ``goal``); refuses
+    one that loses the goal, or the hand at a goal other than the centre."""
     out: dict[str, ViewGeometry] = {}
     for r in rows:
         key = r.disturbance.label()
         if key in out:
             continue
-        g = view_geometry(camera, r.disturbance)
+        g = view_geometry(camera, r.disturbance, goal)
         if g.goal_margin_px < VIEW_MARGIN_PX:
             raise Section10Error(
-                f"row {r.key!r}: with {key} the goal (the working-space centre) projects to "
+                f"row {r.key!r}: with {key} {_goal_text(goal)} projects to "
                 f"{[[round(v) for v in p] for p in g.goal_px]} px, outside the "
                 f"{g.width_px} x {g.height_px} images of the {camera!r} cameras (margin "
                 f"{VIEW_MARGIN_PX:g} px); use a smaller disturbance or VSERVO_CAMERA=wide"
                 " (--camera wide)"
             )
+        if not np.allclose(goal, GOAL_BASE_M) and g.hand_margin_px(goal) < VIEW_MARGIN_PX:
+            raise Section10Error(
+                f"row {r.key!r}: with {key} the fingers of a hand at {_goal_text(goal)} reach "
+                f"{g.hand_margin_px(goal):.0f} px from the border of the {camera!r} cameras'"
+                f" images (at least {VIEW_MARGIN_PX:g} px needed); give a goal nearer the"
+                " working-space centre, a smaller disturbance or --camera wide"
+            )
         out[key] = g
     return out
 
 
-def pick_camera(rows: Sequence[Row], camera: str) -> str:
+def pick_camera(rows: Sequence[Row], camera: str, goal: np.ndarray = GOAL_BASE_M) -> str:
     """``auto``: standard if it keeps the goal and the whole working space in view."""
     if camera != "auto":
         return camera
     for r in rows:
-        g = view_geometry("standard", r.disturbance)
+        g = view_geometry("standard", r.disturbance, goal)
         if g.goal_margin_px < VIEW_MARGIN_PX or not g.workspace_in_view:
             return "wide"
     return "standard"
@@ -183,14 +219,19 @@ def start_places(
     n: int, seed: int, views: Sequence[ViewGeometry], goal: np.ndarray = GOAL_BASE_M
 ) -> tuple[np.ndarray, int]:
     """``n`` seeded random places in the working space, each at least
-    :data:`MIN_START_DISTANCE_M` from the goal and with the fingers in view of both cameras
-    under every disturbance; returns them and how many draws were refused for view."""
+    :data:`MIN_START_DISTANCE_M` from its trial's goal and with the fingers in view of both
+    cameras under every disturbance; returns them and how many draws were refused for view.
+
+    ``goal`` is one goal (3,) for every trial or one per trial (n, 3); with one goal the
+    places are those of every earlier run with the same seed.
+    """
+    goals = np.broadcast_to(np.asarray(goal, dtype=float), (n, 3))
     rng = np.random.default_rng(seed)
     out: list[np.ndarray] = []
     refused = 0
     for _ in range(10000 * n):
         p = rng.uniform(WORKING_SPACE.lo, WORKING_SPACE.hi)
-        if np.linalg.norm(p - goal) < MIN_START_DISTANCE_M:
+        if np.linalg.norm(p - goals[len(out)]) < MIN_START_DISTANCE_M:
             continue
         if any(v.hand_margin_px(p) < VIEW_MARGIN_PX for v in views):
             refused += 1
@@ -204,17 +245,34 @@ def start_places(
     )
 
 
-def preflight(
-    rows: Sequence[Row], cfg: BenchConfig
-) -> tuple[str, dict[str, ViewGeometry], np.ndarray, int]:
-    """Everything checked before anything moves: parameters, the cameras that keep the goal
-    in view under every disturbance, and start places with the hand in view.
+@dataclass
+class Plan:
+    """What :func:`preflight` settled before anything moves."""
 
-    Returns the camera profile, the geometry per disturbance, the start places and how
-    many random draws were refused because the hand would have been out of view.
-    """
+    camera: str
+    """The camera profile (``auto`` resolved)."""
+    views: dict[str, ViewGeometry]
+    """The cameras' geometry per disturbance (goal figures: the fixed goal or the centre)."""
+    goals: np.ndarray
+    """(trials, 3) each trial's goal, base frame, m (the same row for a fixed goal)."""
+    starts: np.ndarray
+    """(trials, 3) each trial's start place, base frame, m."""
+    refused_starts: int
+    """Random start places redrawn because the hand would have been out of view."""
+    refused_goals: int
+    """Random goals redrawn because the light spot or the hand there was out of view."""
+
+
+def preflight(rows: Sequence[Row], cfg: BenchConfig) -> Plan:
+    """Everything checked before anything moves: parameters, the cameras that keep every
+    goal in view under every disturbance, the goals (each: the light spot and the hand
+    there in view of both cameras) and start places with the hand in view."""
     validate(rows, cfg)
-    camera = pick_camera(rows, cfg.camera)
-    views = check_views(rows, camera)
-    starts, refused = start_places(cfg.trials, cfg.seed, list(views.values()))
-    return camera, views, starts, refused
+    spec: GoalSpec = cfg.goal
+    fixed = None if spec.random else spec.fixed_m()
+    camera = pick_camera(rows, cfg.camera, GOAL_BASE_M if fixed is None else fixed)
+    views = check_views(rows, camera, GOAL_BASE_M if fixed is None else fixed)
+    vs = list(views.values())
+    goals, refused_goals = trial_goals(spec, cfg.trials, cfg.seed, lambda p: goal_in_view(vs, p))
+    starts, refused = start_places(cfg.trials, cfg.seed, vs, goals)
+    return Plan(camera, views, goals, starts, refused, refused_goals)
