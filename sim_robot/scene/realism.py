@@ -3,9 +3,14 @@
 Every element is switchable on its own (a :class:`~sim_robot.scene.SceneConfig` field);
 the defaults are the idealised cell (:data:`DEFAULT_REALISM`), :meth:`SceneConfig.realistic`
 (or the world's ``--realism on``) turns all of them on, ``--realism antialias,shadows`` a
-few (and the others off). The
-settings below are chosen and stated here; their render cost is measured by
-``vservo.lab.detection.bench_render`` (README, "The simulated cell").
+few (and the others off). The settings below are chosen and stated here.
+
+What each costs (``python -m vservo.lab.render_bench 50``: a stereo pair as the camera
+driver renders it, defocus and noise included, median of 50 per variant in one run on the
+2-core development machine, llvmpipe; absolute times there are ~10x the field notes'):
+idealised 77 ms; antialias +64 ms, shadows +49 ms, texture +23 ms, distortion +7 ms,
+sensor, specular and fingers ~0; every element on 308 ms (the costs compound: MSAA
+multiplies the shadow and texture fragment work).
 """
 
 from __future__ import annotations
@@ -39,7 +44,8 @@ LENS_K1_17MM = -0.07
 """Radial distortion of a typical 17 mm C-mount lens on the 2/3" sensor: barrel,
 k1 = -0.07 in normalised image coordinates (OpenCV's model, k2 = p1 = p2 = k3 = 0): at the
 corner of the 640 x 480 image (r = 400 px, 0.324 normalised) points move 2.9 px inwards
-(-0.73 %); at the edge midpoints 0.9 px (x) and 0.4 px (y)."""
+(-0.73 %); at the edge midpoints 1.5 px (x) and 0.6 px (y); over the working space, near
+the image centre, at most 0.4 px."""
 LIGHT_DRIFT = 0.05
 """Slow drift of the light level: +-5 % ..."""
 LIGHT_DRIFT_PERIOD_S = 120.0
