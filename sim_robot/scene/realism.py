@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from vservo.errors import ConfigError
+from vservo.runtime.env import read_env
 
 REALISTIC_RENDER_SAMPLES = 4
 """MSAA samples per pixel: the sensor integrates over each pixel (4 samples bring the
@@ -180,6 +181,12 @@ def realism_fields(spec: str | Iterable[str], render_samples_off: int = 0) -> di
     return out
 
 
+def default_realism() -> str:
+    """``$VSERVO_REALISM`` where set (the launcher passes it to every simulated process, so
+    the world and the cameras agree), else :data:`DEFAULT_REALISM`."""
+    return read_env().realism or DEFAULT_REALISM
+
+
 def default_field(name: str, render_samples_off: int = 0) -> Any:
-    """The default of realism field ``name`` under :data:`DEFAULT_REALISM`."""
-    return realism_fields(DEFAULT_REALISM, render_samples_off)[name]
+    """The default of realism field ``name`` under :func:`default_realism`."""
+    return realism_fields(default_realism(), render_samples_off)[name]

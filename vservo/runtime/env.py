@@ -28,6 +28,7 @@ __all__ = [
     "ENV_CONNECT",
     "ENV_LOG_LEVEL",
     "ENV_NOISE_SIGMA",
+    "ENV_REALISM",
     "ENV_RENDER_SAMPLES",
     "ENV_ZENOH_CONFIG",
     "LOG_LEVELS",
@@ -48,6 +49,7 @@ ENV_CALIBRATION = "VSERVO_CALIBRATION"
 ENV_CAMERA = "VSERVO_CAMERA"
 ENV_RENDER_SAMPLES = "VSERVO_RENDER_SAMPLES"
 ENV_NOISE_SIGMA = "VSERVO_NOISE_SIGMA"
+ENV_REALISM = "VSERVO_REALISM"
 
 LOG_LEVELS = ("DEBUG", "INFO", "WARNING", "ERROR")
 MAX_RENDER_SAMPLES = 16
@@ -77,6 +79,9 @@ class Env:
     """Multisamples per pixel of the simulated renders, 0..16 (0 = none)."""
     noise_sigma: float = 0.5
     """Sensor noise (grey levels) of the simulated camera driver when its options give none."""
+    realism: str | None = None
+    """The simulated cell's realism elements (``on``, ``off`` or a comma list of element
+    names, checked by ``sim_robot.scene.realism``); None: that module's default."""
 
     def bus_config(self, connect: str | None = None, zenoh_config: str | None = None) -> BusConfig:
         """The bus of a client: the flags' values where given, else this environment's."""
@@ -115,6 +120,9 @@ VARIABLES: tuple[Variable, ...] = (
     Variable(ENV_NOISE_SIGMA, "noise_sigma", "0.5", "simulated camera driver",
              "sensor noise in grey levels when the driver's options give none (the image"
              " server always gives its `--noise-sigma`)"),
+    Variable(ENV_REALISM, "realism", "off", "world, simulated camera and arm drivers",
+             "realism of the simulated cell: `on`, `off` or element names, e.g."
+             " `antialias,sensor,kinematic` (sim_robot/scene/realism.py lists them)"),
 )
 
 
@@ -165,6 +173,7 @@ def read_env(environ: Mapping[str, str] | None = None) -> Env:
         camera=get(ENV_CAMERA) or None,
         render_samples=_render_samples(get(ENV_RENDER_SAMPLES) or str(unset.render_samples)),
         noise_sigma=_noise_sigma(get(ENV_NOISE_SIGMA) or str(unset.noise_sigma)),
+        realism=get(ENV_REALISM) or None,
     )
 
 
