@@ -70,7 +70,11 @@ def test_random_goals_get_a_table_a_target_line_and_a_plot(tmp_path) -> None:
     assert "| 0 | (470, -170, 380) | 120 | 9 | (0.20, 0.10, 0.30) | yes |" in md
     assert "| 2 | (550, 0, 450) | 120 | 9 | (0.30, 0.00, 1.60) | no: goal lost from view" in md
     # median (0.30, 0.05, 0.90), max (0.40, 0.10, 1.60): the median in Z and the max miss
-    assert "median (0.30, 0.05, 0.90), max (0.40, 0.10, 1.60) mm" in md and "missed." in md
+    assert "over 3 trials, median (0.30, 0.05, 0.90), max (0.40, 0.10, 1.60) mm" in md
+    assert (
+        "missed: median Z +0.40 mm over, max Z +0.60 mm over, 1 of 3 trials failed (listed"
+        " above)." in md
+    )
     paths = s10.write_outputs(res, str(tmp_path))
     assert paths[-1].endswith("servo_goals.png") and os.path.getsize(paths[-1]) > 10_000
 
@@ -81,7 +85,18 @@ def test_met_target_and_a_fixed_goal() -> None:
         _result(trials, {"base_m": [0.47, -0.17, 0.38], "random": False, "margin_m": 0.02})
     )
     assert "goal = (0.470, -0.170, 0.380) m (light spot)" in md
-    assert "median (0.20, 0.10, 0.30), max (0.20, 0.10, 0.30) mm" in md and "met." in md
+    assert "median (0.20, 0.10, 0.30), max (0.20, 0.10, 0.30) mm" in md
+    assert "every trial a success) met." in md
+
+
+def test_a_failure_without_cycles_is_counted_against_the_target() -> None:
+    bad = _trial([0.47, -0.17, 0.38], [0.2, -0.1, 0.3], ok=False)
+    bad.update(end_cycle=None, end_error_mm=None, cycles=[])
+    trials = [_trial([0.47, -0.17, 0.38], [0.2, -0.1, 0.3]), bad]
+    md = s10.markdown(_result(trials, {"base_m": None, "random": True, "margin_m": 0.02}))
+    assert "over the 1 of 2 trials that measured a cycle" in md
+    assert "missed: 1 of 2 trials failed (listed above)." in md
+    assert "| 1 | (470, -170, 380) | 120 | - | - | no: goal lost from view" in md
 
 
 def test_the_centre_goal_keeps_the_paper_layout(tmp_path) -> None:

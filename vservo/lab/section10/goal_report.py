@@ -49,6 +49,38 @@ def _final(t: dict[str, Any]) -> list[float] | None:
     return None if e is None else list(e)
 
 
+def _target_text(trials: list[dict[str, Any]]) -> str:
+    """The final error over the trials and the verdict on the target: met only when every
+    trial succeeded and the error is within it (a failed trial cannot be within it)."""
+    n = len(trials)
+    errs = [e for t in trials if (e := _final(t)) is not None]
+    failed = sum(not t["success"] for t in trials)
+    if not errs:
+        return f"no trial of {n} measured a cycle; the target missed."
+    a = np.abs(np.array(errs))
+    med, mx = np.median(a, axis=0), a.max(axis=0)
+    misses = [
+        f"median {c} {v - TARGET_MEDIAN_MM:+.2f} mm over"
+        for c, v in zip("XYZ", med, strict=True)
+        if v > TARGET_MEDIAN_MM
+    ] + [
+        f"max {c} {v - TARGET_MAX_MM:+.2f} mm over"
+        for c, v in zip("XYZ", mx, strict=True)
+        if v > TARGET_MAX_MM
+    ]
+    if failed:
+        misses.append(f"{failed} of {n} trials failed (listed above)")
+    over = (
+        f"the {len(errs)} of {n} trials that measured a cycle" if len(errs) < n else f"{n} trials"
+    )
+    verdict = "met" if not misses else "missed: " + ", ".join(misses)
+    return (
+        f"final error over {over}, median {_tri(med.tolist())}, max {_tri(mx.tolist())} mm;"
+        f" the target (<= {TARGET_MEDIAN_MM:g} mm median, <= {TARGET_MAX_MM:g} mm max per"
+        f" coordinate, every trial a success) {verdict}."
+    )
+
+
 def goals_markdown(res: dict[str, Any]) -> list[str]:
     """Per trial: goal, start distance, and per controller the final error; then the final
     error over the goals against the issue's target. Empty for the centre goal."""
@@ -88,19 +120,7 @@ def goals_markdown(res: dict[str, Any]) -> list[str]:
             lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
         for _, vv in variants:
-            errs = [e for t in vv["trials"] if (e := _final(t)) is not None]
-            if not errs:
-                lines.append(f"* {vv['label']}: no trial measured a cycle.")
-                continue
-            a = np.abs(np.array(errs))
-            med, mx = np.median(a, axis=0), a.max(axis=0)
-            met = bool(np.all(med <= TARGET_MEDIAN_MM) and np.all(mx <= TARGET_MAX_MM))
-            lines.append(
-                f"* {vv['label']}: final error over {len(errs)} trials, median"
-                f" {_tri(med.tolist())}, max {_tri(mx.tolist())} mm; the target (<="
-                f" {TARGET_MEDIAN_MM:g} mm median, <= {TARGET_MAX_MM:g} mm max per coordinate)"
-                f" {'met' if met else 'missed'}."
-            )
+            lines.append(f"* {vv['label']}: {_target_text(vv['trials'])}")
     return lines
 
 
