@@ -150,6 +150,46 @@ def experiment_calibration(
     raise typer.Exit(0 if ok else 1)
 
 
+@experiment_app.command("detection")
+def experiment_detection(
+    conditions: Annotated[
+        str, typer.Option(help="comma-separated conditions (default: all); see the table")
+    ] = "",
+    grid: Annotated[str, typer.Option(help="places per axis of the working space, NX,NY,NZ")] = (
+        "3,5,3"
+    ),
+    camera: Annotated[str, typer.Option(help="stereo camera profile: standard or wide")] = (
+        "standard"
+    ),
+    seed: Annotated[int, typer.Option(help="seed of the sensor noise and the set-up")] = 0,
+    runs: Runs = "runs",
+) -> None:
+    """Hand-tip detection over a grid of the working space in each realism condition
+    (light level, texture, specular object, finger roll) against the true tip projected."""
+    from vservo.lab.detection import CONDITIONS, detection_markdown, run_detection_experiment
+
+    valid = [c.name for c in CONDITIONS]
+    names = (_csv(conditions, str, "--conditions", f"names among {', '.join(valid)}")
+             if conditions else None)
+    if names is not None and any(n not in valid for n in names):
+        raise typer.BadParameter(f"--conditions: valid names are {', '.join(valid)}")
+    nx, ny, nz = _grid3(grid)
+    if camera not in ("standard", "wide"):
+        raise typer.BadParameter(f"--camera must be standard or wide, got {camera!r}")
+    run_dir = make_run_dir(runs, "experiment-detection")
+    res = run_detection_experiment(run_dir, names, (nx, ny, nz), camera, seed, console.print)
+    console.print(detection_markdown(res))
+    console.print(f"results: {run_dir}/detection.md (.json)")
+    raise typer.Exit(0 if all(r.get("meets_targets") for r in res["rows"]) else 1)
+
+
+def _grid3(text: str) -> tuple[int, int, int]:
+    vals = _csv(text, int, "--grid", "three integers like 3,5,3")
+    if len(vals) != 3 or any(not 1 <= v <= 9 for v in vals):
+        raise typer.BadParameter(f"--grid needs three integers in 1..9, got {text!r}")
+    return vals[0], vals[1], vals[2]
+
+
 @experiment_app.command("table1")
 @option_groups
 def experiment_table1(
