@@ -71,7 +71,8 @@ class ExitEvent:
     returncode: int
     when: float
     restarted: bool = False
-    """Whether the launcher started the process again."""
+    """Whether the launcher started the process again (or will, after a hold-down:
+    :meth:`CellLauncher.kill`)."""
 
 
 class CellLauncher:
@@ -112,6 +113,8 @@ class CellLauncher:
         self.on_exit: Callable[[ExitEvent], None] | None = None
         self.restart = restart
         self.restarts: dict[str, list[float]] = {}
+        self._hold_until: dict[str, float] = {}
+        """Monotonic time before which a killed process is not restarted (``kill``)."""
         self._spawn_lock = threading.Lock()
         self._stopping = threading.Event()
         self._monitor: threading.Thread | None = None
@@ -196,7 +199,15 @@ class CellLauncher:
 
     def _watch(self) -> None:
         seen: dict[str, int] = {}  # pid of the process an exit was already handled for
+        due: dict[str, float] = {}  # held-down restarts: monotonic time each one is due
         while not self._stopping.wait(0.1):
+            for name, t_due in list(due.items()):
+                if time.monotonic() >= t_due:
+                    del due[name]
+                    with self._spawn_lock:
+                        if self._stopping.is_set():
+                            return
+                        self._spawn(self.specs[name])
             for name, proc in list(self.procs.items()):
                 rc = proc.poll()
                 if rc is None or seen.get(name) == proc.pid or self._stopping.is_set():
@@ -213,7 +224,11 @@ class CellLauncher:
                 log.error("%s exited with code %d; %s (its log: %s)", name, rc,
                           "restarting it" if again else "the other processes keep running",
                           os.path.join(self.run_dir, f"{name}.log"))
-                if again:
+                hold = self._hold_until.pop(name, 0.0)
+                if again and hold > time.monotonic():
+                    self.restarts[name] = [*recent, time.time()]
+                    due[name] = hold
+                elif again:
                     with self._spawn_lock:  # never start anything once stop() has begun
                         if self._stopping.is_set():
                             return
@@ -222,7 +237,12 @@ class CellLauncher:
                 if self.on_exit:
                     self.on_exit(ev)
 
-    def kill(self, name: str, sig: int = signal.SIGKILL) -> None:
+    def kill(self, name: str, sig: int = signal.SIGKILL, hold_down_s: float = 0.0) -> None:
+        """Send ``sig`` to process ``name``. ``hold_down_s`` > 0: when it exits, restart it
+        (if it would be) only that long after this call, so that the outage is real (the
+        fault tests issue commands while it lasts; an immediate restart can beat them)."""
+        if hold_down_s > 0:
+            self._hold_until[name] = time.monotonic() + hold_down_s
         self.procs[name].send_signal(sig)
 
     def alive_names(self) -> list[str]:
