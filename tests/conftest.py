@@ -6,12 +6,14 @@ import os
 import tempfile
 from collections.abc import Iterator
 
+import numpy as np
 import pytest
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from protocol.bus import Bus, BusConfig
 from protocol.keys import CellKeys
+from protocol.messages import Features, TruthState
 from vservo.lab.truth import TruthHistory
 from vservo.launch.launcher import CellLauncher
 from vservo.runtime.client import CellClient
@@ -32,6 +34,42 @@ class CellHandle:
     def close(self) -> None:
         self.bus.close()
         self.launcher.stop()
+
+
+TIP_PX_TOLERANCE = 1.0
+"""A hand tip found this close to the true one projected (px): issue 9's target for the
+detector over the working space (max <= 1 px; README: max 0.58 px point-sampled)."""
+
+
+def true_px(truth: TruthState, cam: int, p_base_m: object) -> np.ndarray:
+    """Where the point ``p_base_m`` (3,) appears in camera ``cam``'s image, (2,) px: the
+    true camera's projection with its lens distortion (OpenCV's model). Evaluation only."""
+    c = truth.cameras[cam]
+    K = np.array(c.K).reshape(3, 3)
+    x_cam = np.linalg.solve(K, np.array(c.P).reshape(3, 4) @ np.append(np.asarray(p_base_m), 1.0))
+    x, y = x_cam[:2] / x_cam[2]
+    k1, k2, p1, p2, k3 = c.dist_coeffs
+    r2 = x * x + y * y
+    radial = 1 + k1 * r2 + k2 * r2**2 + k3 * r2**3
+    xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
+    yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+    return np.array([K[0, 0] * xd + K[0, 1] * yd + K[0, 2], K[1, 1] * yd + K[1, 2]])
+
+
+def assert_tip_found(
+    f: Features, truth: TruthState, tol_px: float = TIP_PX_TOLERANCE
+) -> list[float]:
+    """The hand tip found in both images, each within ``tol_px`` of the true tip projected
+    (``truth``: the state at the frame's capture, the hand at rest); the two errors (px)."""
+    errs = []
+    for cam in (0, 1):
+        p = f.get("hand_tip", cam)
+        assert p is not None and p.found, (cam, p)
+        err = float(np.linalg.norm([p.x_px, p.y_px] - true_px(truth, cam, truth.p_tip_base_m)))
+        assert err < tol_px, f"camera {cam}: hand tip found {err:.2f} px from the true one"
+        errs.append(err)
+    print(f"hand tip found {errs[0]:.3f} / {errs[1]:.3f} px from the true one (left / right)")
+    return errs
 
 
 def start_cell(tag: str, **kw: object) -> CellHandle:

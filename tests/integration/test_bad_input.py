@@ -14,7 +14,7 @@ import protocol.messages as m
 from protocol import encode
 from protocol.bus import RemoteError
 from protocol.keys import SERVICES
-from tests.conftest import CellHandle
+from tests.conftest import CellHandle, assert_tip_found
 
 pytestmark = pytest.mark.integration
 
@@ -36,6 +36,7 @@ def raw_get(cell: CellHandle, key: str, payload: bytes) -> m.ErrorReply:
     assert replies, f"no reply on {key}"
     r = replies[0]
     assert r.ok is None, f"{key} accepted a bad payload"
+    assert r.err is not None, f"{key}: a reply neither ok nor an error"
     err = msgpack.unpackb(r.err.payload.to_bytes())
     return m.ErrorReply(header=m.Header(**err["header"]), code=err["code"], message=err["message"])
 
@@ -124,14 +125,16 @@ def test_subscribers_refuse_and_count_garbage(cell: CellHandle) -> None:
     for key, svc in subscribed.items():
         c0 = before[svc].counters.get(f"rx_bad:{key}", 0)
         c1 = after[svc].counters.get(f"rx_bad:{key}", 0)
-        # On streams with a live publisher (frames, joints) a bad sample can be overtaken
-        # by a good one before it is read (newest only); elsewhere all four are counted.
-        live = key in (k.stereo_frames, k.sim_joints)
+        # On streams with a live publisher (frames, joints, the head state at 20 Hz) a bad
+        # sample can be overtaken by a good one before it is read (newest only); elsewhere
+        # all four are counted.
+        live = key in (k.stereo_frames, k.sim_joints, k.head_state)
         assert c1 >= c0 + (1 if live else 3), (svc, key, c0, c1)
     # Everyone still up and serving.
     assert set(after) == set(SERVICES)
     reply = cell.client.move_by((0.0, 0.0, 0.0))
     assert reply.status == "done"
     f = cell.client.measure(not_before_ns=reply.done_ns)
-    assert f.get("hand_tip", 0) is not None
+    # ... and measuring right: the tip in both images where it truly is.
+    assert_tip_found(f, cell.truth.at(f.capture_ns))
     assert cell.launcher.events == []

@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 
 import numpy as np
 import pytest
@@ -36,6 +37,16 @@ def calibrated(cell: CellHandle, tmp_path_factory) -> tuple[str, dict]:
     return path, dict(reply.summary)
 
 
+CENTRE_TOLERANCE_MM = 12.0
+"""The camera centre decomposed from M against the true one: README measured 5-7 mm (the
+centre lies ~0.8 m away along the viewing direction, where 8 samples constrain it least)."""
+SHARP_VIEW_TOLERANCE_MM = 30.0
+"""The sharp-view limits against the thin-lens depth of field: the scan stops every 40 mm
+(9 stops over +-160 mm, sharp_steps below) and a limit is interpolated between the two
+stops around it, so it is good to a fraction of a step (measured: far 5-11 mm off, near
+20-23 mm inside the thin lens's); 30 mm is three quarters of a step."""
+
+
 def test_calibration_matches_the_true_cameras(cell: CellHandle, calibrated) -> None:
     path, _summary = calibrated
     cal = calib.load(path)
@@ -43,15 +54,22 @@ def test_calibration_matches_the_true_cameras(cell: CellHandle, calibrated) -> N
     ev = evaluate_calibration(cal, cell.truth.latest())
     for cam in ("left", "right"):
         row = ev[cam]
+        print(cam, {k: row[k] for k in ("reprojection_rms_px", "M_vs_true_projection_max_px",
+                                        "centre_error_mm", "axis_angle_deg",
+                                        "axis_offset_at_centre_mm", "sharp_view_mm",
+                                        "sharp_view_true_mm", "sharp_view_bounded")})
         assert row["reprojection_rms_px"] < 0.3, row
         # The DLT from 8 corners predicts the true projection over the whole working space.
         assert row["M_vs_true_projection_max_px"] < 1.0, row
         assert abs(row["fx_px"][0] - row["fx_px"][1]) / row["fx_px"][1] < 0.02, row
-        assert row["centre_error_mm"] < 20.0, row
+        assert row["centre_error_mm"] < CENTRE_TOLERANCE_MM, row
         assert row["axis_angle_deg"] < 0.5, row
         assert row["axis_offset_at_centre_mm"] < 1.0, row
-        sv = cal.cameras[0 if cam == "left" else 1].sharp_view
-        assert sv is not None and sv.near_offset_m < 0 < sv.far_offset_m
+        # Both limits found inside the scan (the true ones are: README -130 .. +125 mm) and
+        # where the thin lens puts a one-pixel blur circle.
+        assert row["sharp_view_bounded"] == [True, True], row["sharp_view_bounded"]
+        for found, true in zip(row["sharp_view_mm"], row["sharp_view_true_mm"], strict=True):
+            assert abs(found - true) < SHARP_VIEW_TOLERANCE_MM, (cam, found, true)
 
 
 def test_light_spot_servo_with_8_samples(cell: CellHandle, calibrated) -> None:
@@ -75,11 +93,26 @@ def _digest(path: str) -> str:
 @pytest.mark.parametrize(
     ("params", "match"),
     [
-        ({"nx": 1, "ny": 2, "nz": 2}, "only 4 of 4 places|need at least 6"),
-        ({"nx": 1, "ny": 3, "nz": 3}, "coplanar|degenerate"),
-        ({"samples": 7}, "samples must be one of"),
-        ({"samples": 8, "x1": 0.55, "x2": 0.56}, "50 mm apart"),
-        ({"samples": 8, "axis_max_cycles": 1, "axis_eta": 0.01}, "did not converge|failed"),
+        (
+            {"nx": 1, "ny": 2, "nz": 2},
+            r"only 4 of 4 places gave the hand tip in both images; need at least 6",
+        ),
+        (
+            {"nx": 1, "ny": 3, "nz": 3},
+            r"degenerate calibration set: the 3D samples are coplanar .*add samples off the"
+            r" plane",
+        ),
+        ({"samples": 7}, r"parameter samples must be one of \[8, 45, 225\].*got 7"),
+        (
+            {"samples": 8, "x1": 0.55, "x2": 0.56},
+            r"planes X1 = 0\.55 and X2 = 0\.56 must be at least 50 mm apart",
+        ),
+        (
+            # one cycle cannot bring the tip to within 0.01 px of the image centre
+            {"samples": 8, "axis_max_cycles": 1, "axis_eta": 0.01},
+            r"optical-axis servo of camera 0 on X = 0\.\d+ m failed: .*max_cycles = 1 reached"
+            r" without convergence",
+        ),
     ],
 )
 def test_failed_calibration_keeps_the_previous_file_and_stops(
@@ -89,8 +122,7 @@ def test_failed_calibration_keeps_the_previous_file_and_stops(
     before = _digest(path)
     reply = cell.client.job("calibrate", {**params, "output": path, "sharp_view": False})
     assert not reply.ok
-    import re
-
+    print(params, "->", reply.message)
     assert re.search(match, reply.message), reply.message
     assert _digest(path) == before
     st = cell.client.arm_state()

@@ -7,6 +7,7 @@ is the evaluation side's view of when the arm really stopped.
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import threading
@@ -19,9 +20,9 @@ import pytest
 import protocol.messages as m
 from protocol.bus import RemoteError, RequestTimeout
 from protocol.keys import SERVICES, service_from_key
-from tests.conftest import CellHandle, start_cell
+from tests.conftest import CellHandle, assert_tip_found, start_cell, true_px
 from vservo.cell import WORKING_SPACE
-from vservo.runtime.client import CellClient, CommandRejected
+from vservo.runtime.client import CellClient
 
 pytestmark = pytest.mark.integration
 
@@ -148,28 +149,86 @@ def _try(fn, *a):  # type: ignore[no-untyped-def]
         return exc
 
 
-def test_router_restart_everyone_reconnects_and_nothing_runs_late(fresh: CellHandle) -> None:
-    h = fresh
-    h.client.move_to(WORKING_SPACE.centre_base_m)
-    before = np.array(h.truth.latest().p_tip_base_m)
-    h.launcher.kill("router")
-    time.sleep(0.3)
-    # A command issued during the outage fails now and must never be executed later.
-    target = np.array(WORKING_SPACE.centre_base_m) + [0.05, 0.05, 0.0]
-    out = _try(CellClient(h.bus, move_timeout_s=1.0).move_to, target)
-    assert isinstance(out, RequestTimeout | RemoteError | CommandRejected), out
-    # The launcher restarts the router on the same port; everyone is back within 2 s.
-    deadline = time.monotonic() + 15
-    while time.monotonic() < deadline and not any(
-            e.name == "router" and e.restarted for e in h.launcher.events):
-        time.sleep(0.05)
+ROUTER_DOWN_S = 3.0
+"""How long the launcher keeps a killed router down: the commands issued into the outage
+(1 s in, 1 s timeout) time out while it lasts, however loaded the machine is."""
+AT_REST_MM = 0.05
+"""A hand at rest moves less than this between two truth states seconds apart (measured
+over an outage: 0.000-0.008 mm, the arm settling; a move the test issues is 70 mm)."""
+
+
+def _router_outage(h: CellHandle, during: np.ndarray) -> tuple[object, float]:
+    """Kill the router, keep it down for ROUTER_DOWN_S and, 1 s into the outage, command a
+    move to ``during``; wait until the router is back and every process with it. Returns
+    the command's outcome and how long the others took to come back after the router."""
+    old = h.launcher.procs["router"].pid
+    h.launcher.kill("router", hold_down_s=ROUTER_DOWN_S)
+    time.sleep(1.0)
+    t0 = time.monotonic()
+    out = _try(CellClient(h.bus, move_timeout_s=1.0).move_to, during)
+    issued_in_outage_s = time.monotonic() - t0
+    deadline = time.monotonic() + ROUTER_DOWN_S + 15
+    while time.monotonic() < deadline and not (
+            h.launcher.procs["router"].pid != old and h.launcher.procs["router"].poll() is None):
+        time.sleep(0.02)
+    t_router = time.monotonic()
+    assert h.launcher.procs["router"].pid != old, "the launcher never restarted the router"
+    # The command was issued and timed out while the router was still down.
+    assert t_router - t0 > issued_in_outage_s + 0.5, (t_router - t0, issued_in_outage_s)
+    print(f"outage command answered {issued_in_outage_s:.2f} s after it was issued, the router"
+          f" back {t_router - t0:.2f} s after it")
     back = _wait_alive(h, set(SERVICES) | {"world"}, 15.0)
+    return out, back
+
+
+def test_router_restart_everyone_reconnects_and_nothing_runs_late(fresh: CellHandle) -> None:
+    """Two real outages (the router kept down 3 s): a move in flight when it dies, and one
+    commanded during it. Neither runs when the router is back, which the hand's true place
+    shows after everyone has reconnected; a command after that works."""
+    h = fresh
+    corners = WORKING_SPACE.corners()
+    centre = np.array(WORKING_SPACE.centre_base_m)
+    during = centre + [0.05, 0.05, 0.0]
+    joints = Joints(h)
+    # 1. A leased move in flight (issued before the outage): the world halts it when the
+    # keepalives stop; it must not resume or finish once the router is back.
+    h.client.move_to(corners[0])
+    far = np.array(corners[7])
+    box: dict[str, object] = {}
+    t = threading.Thread(target=lambda: box.setdefault(
+        "r", _try(CellClient(h.bus, move_timeout_s=8.0).move_to, far)), daemon=True)
+    t.start()
+    _wait_moving(joints)
+    out, back = _router_outage(h, during)
+    assert isinstance(out, RequestTimeout), out
+    assert back < 4.0, f"services back {back:.1f} s after the router restart"
+    t.join(15)
+    assert isinstance(box["r"], RequestTimeout), box["r"]
+    p_back = np.array(h.truth.at(time.time_ns()).p_tip_base_m)
+    time.sleep(2.0)
+    p_late = np.array(h.truth.at(time.time_ns()).p_tip_base_m)
+    print(f"in flight: halted {np.linalg.norm(p_late - far) * 1e3:.1f} mm before its goal,"
+          f" moved {np.linalg.norm(p_late - p_back) * 1e3:.4f} mm after the outage")
+    assert np.linalg.norm(p_late - p_back) * 1e3 < AT_REST_MM, "the arm moved after the outage"
+    # (without the lease the world would finish it on its own, outage or not)
+    assert np.linalg.norm(p_late - far) > 0.05, "the move in flight went on through the outage"
+    assert np.linalg.norm(p_late - during) > 0.05, "the outage's command ran late"
+    # 2. The hand at rest at a known place; a command issued during the outage never runs.
+    h.client.move_to(centre)
+    before = np.array(h.truth.at(time.time_ns()).p_tip_base_m)
+    out, back = _router_outage(h, during)
+    assert isinstance(out, RequestTimeout), out
     assert back < 4.0, f"services back {back:.1f} s after the router restart"
     time.sleep(2.0)
-    h.truth.latest()
     after = np.array(h.truth.at(time.time_ns()).p_tip_base_m)
-    assert np.linalg.norm(after - before) < 1e-3, "a command from before the outage ran late"
-    assert h.client.move_to(target).status == "done"
+    print(f"at rest: moved {np.linalg.norm(after - before) * 1e3:.4f} mm over the outage")
+    assert np.linalg.norm(after - before) * 1e3 < AT_REST_MM, "a command of the outage ran late"
+    # 3. After recovery a command runs: the hand goes where it was sent (within the arm's
+    # own accuracy: issue 9 sizes its kinematic error at 0.5-2 mm; 2.5 mm with margin).
+    assert h.client.move_to(during).status == "done"
+    reached = np.array(h.truth.at(time.time_ns()).p_tip_base_m)
+    print(f"after recovery: {np.linalg.norm(reached - during) * 1e3:.3f} mm from its target")
+    assert np.linalg.norm(reached - during) * 1e3 < 2.5
 
 
 def test_stale_and_too_frequent_commands_are_refused(fresh: CellHandle) -> None:
@@ -205,18 +264,47 @@ def test_a_camera_that_stops_ends_the_servo_task_with_a_clear_error(fresh: CellH
         try:
             t0 = time.monotonic()
             reply = h.client.job("servo_spot", {"calibration": cal}, timeout_s=60)
+            took_s = time.monotonic() - t0
+            # Never answered from an older frame: a measurement now has no frame to use.
+            with pytest.raises(RemoteError, match="no frame from the image server"):
+                h.client.measure(not_before_ns=time.time_ns())
         finally:
             os.kill(pid, signal.SIGCONT)
         assert not reply.ok
-        assert "image server" in reply.message or "measure" in reply.message, reply.message
-        assert time.monotonic() - t0 < 30
+        # The first measurement (before the servo's first cycle) waits for its capture and
+        # gets none: the features service says so, naming the capture it waited for.
+        assert "features/measure: unavailable: no frame from the image server" in reply.message
+        assert "camera/stereo/capture" in reply.message, reply.message
+        assert took_s < 30
         assert not h.client.arm_state().moving
     finally:
         lab.light_spot(None)
         lab.close()
-    # Once it delivers again, measuring works.
+    # Once it delivers again, measuring works: the tip where it truly is.
     time.sleep(1.0)
-    assert h.client.measure().get("hand_tip", 0) is not None
+    f = h.client.measure(not_before_ns=time.time_ns())
+    assert_tip_found(f, h.truth.at(f.capture_ns))
+    _out_of_view_is_not_found(h)
+
+
+def _out_of_view_is_not_found(h: CellHandle) -> None:
+    """Pan the head until the hand is out of both images: "not found", with a reason (never
+    a point from something else in view); then back."""
+    pan0 = h.client.head_state().pan_rad
+    h.client.move_to(WORKING_SPACE.centre_base_m)
+    try:
+        done = h.client.head(pan_rad=pan0 + math.radians(25.0)).done_ns
+        f = h.client.measure(not_before_ns=done)
+        t = h.truth.at(f.capture_ns)
+        for cam in (0, 1):
+            K = np.array(t.cameras[cam].K).reshape(3, 3)
+            u, _ = true_px(t, cam, t.p_tip_base_m)
+            assert not -50 < u < 2 * K[0, 2] + 50, f"camera {cam}: the tip is in view at {u:.0f} px"
+            p = f.get("hand_tip", cam)
+            assert p is not None and not p.found and p.reason, (cam, p)
+            print(f"camera {cam}, tip out of view: {p.reason[:200]}")
+    finally:
+        h.client.head(pan_rad=pan0)
 
 
 def test_latency_bench_reports_a_slowed_stage_over_budget(tmp_path) -> None:
@@ -240,23 +328,42 @@ def test_latency_bench_reports_a_slowed_stage_over_budget(tmp_path) -> None:
     assert rows["feature_extraction"].p50 >= 60.0
 
 
+KILLED_MID_SERVO: dict[str, str | None] = {
+    # The controller's next measurement finds no features service to ask.
+    "features": "features/measure",
+    # The features service asks the image server for the frame and gets none.
+    "image_server": "no frame from the image server",
+    # The servo never commands the head: it goes on and converges.
+    "head_driver": None,
+}
+"""What a servo task must end with when the service is killed during it (None: success)."""
+SERVO_END_MM = 2.0
+"""A light-spot servo in this cell (the default: point-sampled renders) ends within this
+of the goal per coordinate: issue 9 measured 1.5-1.9 mm off in depth with the default cell
+(goals off the centre), here (centre, 8 samples, no axes) up to 1.07 mm; one that stopped
+early would be tens of mm off (it starts 140 mm away)."""
+
+
 def test_killing_any_other_service_during_a_servo_task(fresh: CellHandle, tmp_path) -> None:
-    """image_server, features, head_driver killed mid-task: the task ends with a clear error
-    (or completes), the arm is left at rest, and the launcher brings the service back."""
+    """image_server, features, head_driver killed mid-task: the task ends with the error
+    that names what is missing (or, for the head, converges), the arm is left at rest, and
+    the launcher brings the service back."""
     from vservo.lab.lab import Lab
 
     h = fresh
     cal = str(tmp_path / "cal.json")
-    assert h.client.job("calibrate", {"samples": 8, "output": cal, "axes": False}).ok
+    reply = h.client.job("calibrate", {"samples": 8, "output": cal, "axes": False})
+    assert reply.ok, reply.message
     lab = Lab(h.launcher.endpoint, h.launcher.cell, str(tmp_path))
     seen = threading.Event()
     h.bus.subscribe(h.keys.servo_status, m.ServoStatus,
                     lambda s: seen.set() if s.task == "servo_spot" else None)
+    goal = np.array(WORKING_SPACE.centre_base_m)
     try:
-        for victim in ("features", "image_server", "head_driver"):
+        for victim, expect in KILLED_MID_SERVO.items():
             lab.light_spot(None)
-            h.client.move_to(np.array(WORKING_SPACE.centre_base_m) + [0.06, -0.12, 0.05])
-            lab.light_spot(np.array(WORKING_SPACE.centre_base_m))
+            h.client.move_to(goal + [0.06, -0.12, 0.05])
+            lab.light_spot(goal)
             seen.clear()
             box: dict[str, object] = {}
 
@@ -269,9 +376,18 @@ def test_killing_any_other_service_during_a_servo_task(fresh: CellHandle, tmp_pa
             h.launcher.kill(victim)
             t.join(60)
             r = box["r"]
-            if isinstance(r, m.JobReply) and not r.ok:
-                assert r.message and ("servo" in r.message or "measure" in r.message
-                                      or "image server" in r.message), r.message
+            assert isinstance(r, m.JobReply), (victim, r)
+            print(f"{victim} killed: ok={r.ok} {r.message[:300]}")
+            if expect is None:
+                assert r.ok, (victim, r.message)
+                err_mm = (np.array(h.truth.at(time.time_ns()).p_tip_base_m) - goal) * 1e3
+                print(f"{victim} killed: final error {np.round(err_mm, 3).tolist()} mm")
+                assert np.abs(err_mm).max() <= SERVO_END_MM, (victim, err_mm)
+            else:
+                assert not r.ok, victim
+                assert "light-spot servo did not converge" in r.message, r.message
+                assert "measurement failed at cycle" in r.message, r.message
+                assert expect in r.message, (victim, r.message)
             time.sleep(0.5)
             assert not h.client.arm_state().moving
             _wait_alive(h, {victim}, 20.0)
@@ -280,6 +396,8 @@ def test_killing_any_other_service_during_a_servo_task(fresh: CellHandle, tmp_pa
     finally:
         lab.light_spot(None)
         lab.close()
-    # Everything works again after the restarts.
-    assert h.client.measure().get("hand_tip", 0) is not None
-    assert h.client.head_state().focal_length_m[0] > 0
+    # Everything works again after the restarts: the tip where it truly is, the head.
+    moved = h.client.move_by((0.0, 0.0, 0.0))
+    f = h.client.measure(not_before_ns=moved.done_ns)
+    assert_tip_found(f, h.truth.at(f.capture_ns))
+    assert h.client.head_state().focal_length_m[0] == pytest.approx(0.017, abs=1e-5)

@@ -13,15 +13,26 @@ import numpy as np
 import pytest
 from rich.console import Console
 
+from sim_robot.scene.realism import default_realism, realism_elements
 from tests.conftest import CellHandle, start_cell
 from vservo.lab import section10 as s10
 from vservo.lab.lab import Lab
 from vservo.lab.section10 import runner as s10_runner
+from vservo.runtime.env import ENV_REALISM
 
 pytestmark = pytest.mark.integration
 
 ROW5 = s10.Disturbance(10.0, 5.0, -5.75)
 """The paper's fifth row of Table 3, the one it gives the look-and-move error for."""
+REALISM = ",".join(dict.fromkeys([*realism_elements(default_realism()), "kinematic"]))
+"""The cell's default realism plus the arm's kinematic error, for every simulated process
+(world and cameras agree): the world's arm differs from the model its driver knows (issue
+9; seed 0: the reported hand tip is 0.97-1.15 mm from the true one over the working space,
+sim_robot.kinematic_error). The paper's contrast needs it, whatever the default."""
+SERVO_MEDIAN_MM, SERVO_MAX_MM = 0.5, 1.0
+"""The servo's final error against truth per coordinate, median and max over the trials:
+issue 9's targets for servoing in the realistic cell (README, Table 3 row 5, 45 samples,
+no kinematic error: median 0.46-0.48 mm, max 0.68 mm; here measured 0.27 / 0.30 mm)."""
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +42,7 @@ def wide_cell() -> Iterator[CellHandle]:
         time_scale=0.0,
         fps=0.0,
         record=False,
-        extra_env=s10.cell_env("wide", 4),
+        extra_env={**s10.cell_env("wide", 4), ENV_REALISM: REALISM},
     )
     yield h
     h.close()
@@ -58,13 +69,24 @@ def test_table3_row_converges_and_beats_look_and_move(wide_cell: CellHandle, tmp
     r = res["rows"][0]
     assert r["head"]["focal_length_m"][0] == pytest.approx(0.01125, abs=1e-6)
     for name in ("paper", "online"):
-        sm = r["variants"][name]["summary"]
+        v = r["variants"][name]
+        sm = v["summary"]
         assert sm["successes"] == 2, (name, sm["failures"])
-        assert max(sm["error_mm"]["max"]) < 4.0
-        # servoed on to the controller's own stop: within a millimetre of the goal
-        assert max(sm["end_error_mm"]["max"]) <= 1.5, (name, sm["end_error_mm"])
-        # the arm's own report is the truth (the paper's "control unit")
-        assert sm["max_reported_vs_true_mm"] < 0.5
+        # Servoed on to the controller's own stop: the true hand tip at the goal.
+        print(name, "final error median / max", sm["end_error_mm"], "arm report vs truth",
+              sm["max_reported_vs_true_mm"])
+        assert max(sm["end_error_mm"]["median"]) <= SERVO_MEDIAN_MM, (name, sm["end_error_mm"])
+        assert max(sm["end_error_mm"]["max"]) <= SERVO_MAX_MM, (name, sm["end_error_mm"])
+        # The arm's own report is off by its kinematic error (issue 9: 0.5-2 mm) ...
+        assert 0.5 <= sm["max_reported_vs_true_mm"] <= 2.0, sm["max_reported_vs_true_mm"]
+        for t in v["trials"]:
+            # ... and servoing on the images removes it (the paper's point): the true tip
+            # ends nearer the goal than the arm's report of it is to the truth.
+            end_mm = float(np.linalg.norm(t["end_error_mm"]))
+            arm_mm = t["cycles"][-1]["reported_vs_true_mm"]
+            print(f"{name}: servo ends {end_mm:.3f} mm from the goal; the arm's report is"
+                  f" {arm_mm:.3f} mm off")
+            assert end_mm < arm_mm, (name, end_mm, arm_mm)
     lm = r["look_and_move"]
     assert lm["ok"], lm
     lm_err = np.abs(lm["error_mm"])
@@ -77,8 +99,43 @@ def test_table3_row_converges_and_beats_look_and_move(wide_cell: CellHandle, tmp
     assert head.focal_length_m[0] == pytest.approx(0.017, abs=1e-5)
     paths = s10.write_outputs(res, str(tmp_path))
     assert all(os.path.getsize(p) > 0 for p in paths)
-    md = open(paths[1]).read()
-    assert "(3, 159, 91)" in md and "look-and-move" in md
+    _markdown_shows_the_json(open(paths[0]).read(), open(paths[1]).read())
+
+
+def _tri(v: list[float], fmt: str = "{:.2f}") -> str:
+    return "(" + ", ".join(fmt.format(abs(x)) for x in v) + ")"
+
+
+def _markdown_shows_the_json(json_text: str, md: str) -> None:
+    """Our measured figures, read back from the JSON, are in the markdown's row, each in
+    its column: success count, cycles, the error at the paper's stop and at the
+    controller's own, for both controllers, and look-and-move."""
+    res = json.loads(json_text)
+    r = res["rows"][0]
+    rows = [
+        [c.strip() for c in ln.strip().strip("|").split("|")]
+        for ln in md.splitlines()
+        if ln.startswith(f"| {r['key']} |")
+    ]
+    assert len(rows) == 2, rows  # the paper's stop, then the controller's own
+    stop_row, end_row = rows
+    want_stop, want_end = [r["key"], "-", "-"], [r["key"]]
+    for v in (v["name"] for v in res["config"]["variants"]):
+        sm = r["variants"][v]["summary"]
+        want_stop += [
+            f"{sm['successes']}/{sm['trials']}",
+            f"{sm['cycles']['median']:g} / {sm['cycles']['max']}",
+            _tri(sm["error_mm"]["median"]),
+            _tri(sm["error_mm"]["max"]),
+        ]
+        want_end += [
+            f"{sm['end_cycles']['median']:g} / {sm['end_cycles']['max']}",
+            _tri(sm["end_error_mm"]["median"]),
+            _tri(sm["end_error_mm"]["max"]),
+        ]
+    want_stop.append(_tri(r["look_and_move"]["error_mm"], "{:.1f}"))
+    assert stop_row[:-1] == want_stop, (stop_row, want_stop)  # the last: the paper's
+    assert end_row == want_end, (end_row, want_end)
 
 
 def test_fixed_cycles_and_options(wide_cell: CellHandle, tmp_path) -> None:
@@ -106,8 +163,13 @@ def test_fixed_cycles_and_options(wide_cell: CellHandle, tmp_path) -> None:
     assert any("broyden updated" in c["jacobian_note"] for c in rec["cycles"])
     e = np.abs(tr["cycles"][-1]["error_mm"])
     assert e.max() < 0.1 * np.linalg.norm(tr["cycles"][0]["error_mm"])
-    # the first cycle starts from the settled, freshly reported place (not a stale stream)
-    assert tr["cycles"][0]["reported_vs_true_mm"] < 0.5
+    # The first cycle starts from the settled, freshly reported place (not a stale stream,
+    # centimetres off at full simulation speed): its report is off from the truth by the
+    # arm's kinematic error only, as much as at the last cycle ~100 mm away (seed 0: 0.97-
+    # 1.15 mm over the whole working space, sim_robot.kinematic_error; 0.3 mm with margin).
+    rvt = [c["reported_vs_true_mm"] for c in tr["cycles"]]
+    print("arm report vs truth per cycle (mm)", np.round(rvt, 3).tolist())
+    assert abs(rvt[0] - rvt[-1]) < 0.3, rvt
 
 
 @pytest.mark.parametrize(
