@@ -12,7 +12,7 @@ takes time and "done" means settled. It publishes
 ``--time-scale 1`` runs in real time (default); ``--time-scale 0`` runs as fast as the
 machine allows (experiments), idling while nothing moves.
 
-The world is the real cell: ``--realism on`` (or element names, ``--kinematic-error-scale``,
+The world is the real cell: ``VSERVO_REALISM=on`` (or element names, for every simulated process,
 ``--light-drift``) gives its arm a kinematic error the arm driver's nominal model does not
 know, and lamps whose level changes (``SimControl.light_scale``, ``light_drift``); the level
 reaches the cameras through ``mocap_pos`` (:mod:`sim_robot.scene.objects`).
@@ -361,27 +361,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--publish-hz", type=float, default=100.0)
     p.add_argument(
-        "--realism",
-        default=None,
-        help="the real cell's elements: on, off or names, comma separated (antialias, "
-        "shadows, texture, specular, fingers, sensor, distortion, drift, kinematic; default: "
-        "sim_robot.scene.realism.DEFAULT_REALISM); the world applies the arm's kinematic "
-        "error, the finger end faces and the light drift, the cameras the rest",
-    )
-    p.add_argument(
-        "--kinematic-error-seed",
-        type=int,
-        default=None,
-        help="seed of the arm's kinematic error (default 0)",
-    )
-    p.add_argument(
-        "--kinematic-error-scale",
-        type=float,
-        default=None,
-        help="size of the arm's kinematic error: 1 = a typical uncalibrated arm (0.5-2 mm at "
-        "the hand), 0 = exact (default: 1 with the kinematic element on, else 0)",
-    )
-    p.add_argument(
         "--light-scale",
         type=float,
         default=1.0,
@@ -398,18 +377,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def scene_config(args: argparse.Namespace) -> SceneConfig:
-    """The world's cell from its flags: ``--realism`` first, then the per-element flags."""
-    cfg = SceneConfig() if args.realism is None else SceneConfig().with_realism(args.realism)
-    over: dict[str, Any] = {}
-    if args.kinematic_error_seed is not None:
-        over["kinematic_error_seed"] = args.kinematic_error_seed
-    if args.kinematic_error_scale is not None:
-        over["kinematic_error_scale"] = args.kinematic_error_scale
+    """The world's cell: the realism of every simulated process (``$VSERVO_REALISM``, the
+    same for the cameras, which render the arm with the same kinematic error and end
+    faces), then the light flags, which reach the cameras through the simulation itself."""
+    cfg = SceneConfig()
     if args.light_drift is not None:
-        over["light_drift"] = args.light_drift
+        cfg = dataclasses.replace(cfg, light_drift=args.light_drift)
     if not 0.0 <= args.light_scale <= 10.0:
         raise RealismError(f"--light-scale must be within 0..10, got {args.light_scale}")
-    return dataclasses.replace(cfg, **over)
+    return cfg
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,9 +1,10 @@
 """The realism elements of the simulated cell: what each one is, its realistic setting.
 
 Every element is switchable on its own (a :class:`~sim_robot.scene.SceneConfig` field);
-the defaults are the idealised cell (:data:`DEFAULT_REALISM`), :meth:`SceneConfig.realistic`
-(or the world's ``--realism on``) turns all of them on, ``--realism antialias,shadows`` a
-few (and the others off). The settings below are chosen and stated here.
+the defaults are the idealised cell (:data:`DEFAULT_REALISM`); :meth:`SceneConfig.realistic`
+(or ``VSERVO_REALISM=on`` for every simulated process) turns all of them on,
+``VSERVO_REALISM=antialias,shadows`` a few (and the others off). The settings below are
+chosen and stated here.
 
 What each costs (``python -m vservo.lab.render_bench 50``: a stereo pair as the camera
 driver renders it, defocus and noise included, median of 50 per variant in one run on the

@@ -53,19 +53,27 @@ def _args(*argv: str) -> Any:
     return build_parser().parse_args(list(argv))
 
 
-def test_realism_flags_build_the_world_config() -> None:
+def test_realism_comes_from_the_environment_for_every_simulated_process(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The world and the cameras build the same cell: both take it from $VSERVO_REALISM
+    (a world-only flag would render the arm the driver believes in, not the real one)."""
+    monkeypatch.delenv("VSERVO_REALISM", raising=False)
     assert scene_config(_args()) == SceneConfig()  # the defaults: DEFAULT_REALISM
-    assert scene_config(_args("--realism", "off")) == SceneConfig().with_realism("off")
-    on = scene_config(_args("--realism", "on"))
-    assert on == SceneConfig.realistic()
-    some = scene_config(_args("--realism", "kinematic,drift", "--kinematic-error-seed", "3",
-                              "--kinematic-error-scale", "0.5", "--light-drift", "0"))
-    assert (some.kinematic_error_seed, some.kinematic_error_scale, some.light_drift) == (3, 0.5, 0)
+    monkeypatch.setenv("VSERVO_REALISM", "on")
+    assert scene_config(_args()) == SceneConfig.realistic() == SceneConfig()
+    monkeypatch.setenv("VSERVO_REALISM", "kinematic,drift")
+    some = scene_config(_args("--light-drift", "0"))
+    assert some.kinematic_error_scale == 1.0 and some.light_drift == 0
     assert some.in_position_rad > 0 and not some.shadows
+    monkeypatch.setenv("VSERVO_REALISM", "haze")
     with pytest.raises(RealismError, match="valid: on, off"):
-        scene_config(_args("--realism", "haze"))
+        scene_config(_args())
+    monkeypatch.delenv("VSERVO_REALISM")
     with pytest.raises(RealismError, match="--light-scale"):
         scene_config(_args("--light-scale", "-2"))
+    with pytest.raises(SystemExit):
+        _args("--realism", "on")  # no world-only realism: it would split world and cameras
 
 
 def test_lamps_follow_sim_control_and_reach_truth() -> None:
