@@ -19,6 +19,7 @@ from sim_robot.render import StereoRenderer, distort_points, undistort_points
 from sim_robot.scene import SceneConfig, SensorModel, ws_corners
 from sim_robot.scene.realism import LAMP_SPECULAR, LENS_K1_17MM
 from sim_robot.truth import camera_matrices, project
+from tests.unit.test_sim_render import _spot_centroid
 
 IDEAL = dataclasses.replace(SceneConfig().with_realism("off"), render_samples=0)
 
@@ -95,16 +96,6 @@ def test_sensor_noise_follows_shot_and_read_noise(
         assert abs(float((mean - clean)[sel].mean())) < 0.05
     assert checked >= 2
     assert 1.0 <= model.sigma_grey(128.0) <= 2.0  # the 1-2 grey levels at mid-grey
-
-
-def _spot_centroid(img: np.ndarray, bg: np.ndarray) -> np.ndarray:
-    ys, xs = np.nonzero(img >= 250)
-    assert xs.size > 0, "no bright blob"
-    x0, x1, y0, y1 = xs.min() - 3, xs.max() + 4, ys.min() - 3, ys.max() + 4
-    b = bg[y0:y1, x0:x1].astype(float)
-    w = np.clip((img[y0:y1, x0:x1].astype(float) - b) / np.maximum(255.0 - b, 1.0), 0.0, 1.0)
-    yy, xx = np.mgrid[y0:y1, x0:x1]
-    return np.array([(w * xx).sum() / w.sum(), (w * yy).sum() / w.sum()])
 
 
 def test_lens_distortion_moves_points_where_the_truth_says() -> None:
