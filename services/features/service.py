@@ -20,15 +20,15 @@ from protocol.bus import Refusal, RemoteError, RequestTimeout
 from protocol.messages import (
     CaptureRequest,
     Features,
+    HeadState,
     Image,
     MeasureRequest,
     PointFeature,
     Stamp,
     StereoFrame,
 )
+from services.features.cameras import CameraDetectors
 from services.features.config import FeaturesConfig
-from services.features.handtip import HandTipDetector
-from services.features.spot import detect_light_spot
 from services.features.types import PointResult
 from vservo.runtime import Service
 
@@ -44,7 +44,10 @@ class FeaturesService(Service):
     def __init__(self, args: argparse.Namespace) -> None:
         super().__init__(args)
         self.cfg = FeaturesConfig.from_args(args)
-        self.tip = HandTipDetector()
+        # One hand-tip detector (template, last width) and spot reference per camera.
+        self.detectors = CameraDetectors(
+            CameraDetectors.params_from(args), getattr(args, "tip_templates", None)
+        )
         self.pool = ThreadPoolExecutor(max_workers=2, thread_name_prefix="camera")
         self._last_seq: int | None = None
         self._measuring = 0
@@ -58,8 +61,8 @@ class FeaturesService(Service):
             )
         self.bus.serve(self.keys.features_measure, MeasureRequest, self.on_measure, workers=2)
 
-    def _camera(self, cam: int, image: Image, kinds: tuple[str, ...] | list[str]
-                ) -> tuple[list[PointFeature], dict[str, float]]:
+    def _camera(self, cam: int, image: Image, kinds: tuple[str, ...] | list[str],
+                head: HeadState | None = None) -> tuple[list[PointFeature], dict[str, float]]:
         """Everything measured in one camera's image."""
         img = image.to_array()
         if img.ndim != 2:
@@ -71,7 +74,8 @@ class FeaturesService(Service):
         for kind in kinds:
             if kind == "sharpness":
                 continue
-            r = self.tip.detect(img) if kind == "hand_tip" else detect_light_spot(img)
+            r = (self.detectors.hand_tip(cam, img) if kind == "hand_tip"
+                 else self.detectors.light_spot(cam, img, head))
             if kind == "hand_tip":
                 tip = r
             points.append(PointFeature(kind=kind, camera=cam, found=r.found, x_px=r.x_px,
@@ -87,8 +91,8 @@ class FeaturesService(Service):
         if self.cfg.inject_delay_ms > 0:
             time.sleep(self.cfg.inject_delay_ms * 1e-3)
         # Both images at once: OpenCV releases the GIL, so the two cameras use two cores.
-        right = self.pool.submit(self._camera, 1, frame.right, kinds)
-        points, scalars = self._camera(0, frame.left, kinds)
+        right = self.pool.submit(self._camera, 1, frame.right, kinds, frame.head)
+        points, scalars = self._camera(0, frame.left, kinds, frame.head)
         p1, s1 = right.result()
         points += p1
         scalars.update(s1)

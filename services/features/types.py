@@ -19,3 +19,14 @@ class PointResult:
     """Edge sharpness of the finger boundaries: the steepest grey-level step across a
     boundary over the boundary's contrast, averaged (1 for a step edge, about
     1 / (2.5 sigma) for a Gaussian blur of sigma px); 0 where not measured."""
+    direction_rad: float = 0.0
+    """Hand tip: direction of the hand axis towards the tip, atan2(dy, dx) in the image
+    (pi / 2 = fingers pointing down)."""
+    finger_width_px: float = 0.0
+    """Hand tip: apparent finger width at the tip, px; 0 where not measured."""
+    gap_px: float = 0.0
+    """Hand tip: gap between the fingers' inner boundaries at the tip, px."""
+    finger_length_px: float = 0.0
+    """Hand tip: visible finger length, px."""
+    fit_rms_px: float = 0.0
+    """Hand tip: RMS residual of the boundary points about their fitted lines, px."""
