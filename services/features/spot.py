@@ -44,8 +44,11 @@ class SpotParams:
     """... and at least this many times the image noise (robust estimate)."""
     min_roundness: float = 0.45
     """Minor over major axis of the blob at which the roundness factor reaches 0."""
-    spot_area_px: int = 12
-    """Blobs smaller than this score lower (sqrt of the fraction)."""
+    spot_area_px: float = 40.0
+    """Expected area of the spot (the 8 mm spot at 1.4 m through the 17 mm lens: 38-45 px;
+    zoom changes it by up to 3x) ..."""
+    spot_area_spread: float = 4.0
+    """... and the factor off it at which the size score is exp(-1/2) (0.61)."""
     min_confidence: float = 0.4
     """Below this the spot is not found (ambiguous or not spot-like)."""
     opening_px: int = 31
@@ -184,9 +187,9 @@ def _score(
     # a shaded, structured object.
     f_contrast = 1.0 - float(np.exp(-contrast / (2.0 * p.min_contrast)))
     f_ring = float(np.clip(1.0 - ring_spread / max(0.2 * contrast, 1.0), 0.0, 1.0))
-    # A few pixels are a glint more likely than a spot (a spot of 8 mm covers 15 px even
-    # at the shortest focal length); a blob on the border may be cut (its centre too).
-    f_size = float(np.sqrt(min(1.0, area / p.spot_area_px)))
+    # Size: a log-normal prior about the expected area (a few pixels are a glint, a few
+    # hundred a lit patch of the arm); a blob on the border may be cut (its centre too).
+    f_size = float(np.exp(-0.5 * (np.log(area / p.spot_area_px) / np.log(p.spot_area_spread)) ** 2))
     f_edge = 0.5 if x <= 0 or y <= 0 or x + w >= W or y + h >= H else 1.0
     # The ring is a weak cue (the spot between the dark fingers has a mixed ring too).
     score = f_round * f_solid * f_size * f_edge * (0.5 + 0.5 * f_contrast)
