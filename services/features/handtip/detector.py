@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from services.features.handtip import boundaries
+import services.features.handtip.boundaries as boundaries
 from services.features.handtip.blobs import Blob, find_blobs
 from services.features.handtip.pairing import Pair, candidate_pairs, orient
 from services.features.handtip.params import HandTipParams
