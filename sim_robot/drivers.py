@@ -66,6 +66,9 @@ class SimArmDriver(ArmDriver):
     MAX_JOINT_SPEED_RAD_S = 1.5
     MAX_GRIPPER_SPEED_M_S = 0.1
     MIN_DURATION_S = 0.05
+    SHORT_OF_GOAL_RAD = 1e-3
+    """A settled arm this far (any joint) from its goal was halted, not done: a completed
+    motion ends within the in-position window (3e-5 rad) or, idealised, < 1e-4 rad."""
     SETTLE_TIMEOUT_S = 20.0
 
     def __init__(self, ctx: DriverContext) -> None:
@@ -84,6 +87,8 @@ class SimArmDriver(ArmDriver):
         self.ids = _goal_ids()
         self.goal_id = 0
         self.gripper_goal_id = 0
+        self._goal_q: np.ndarray | None = None
+        """Joint goal of the running motion (6,) rad, None after a stop."""
         self._lease_ms = 0
         self._settled_since = 0
         self._lock = threading.Lock()
@@ -145,6 +150,7 @@ class SimArmDriver(ArmDriver):
                        1.875 * dq / self.MAX_JOINT_SPEED_RAD_S, self.MIN_DURATION_S)
         with self._lock:
             self.goal_id = next(self.ids)
+            self._goal_q = q
             self._settled_since = 0
             self._lease_ms = lease_ms
             self.pub.put(SimActuate(header=self.header(), arm=ArmGoal(
@@ -170,12 +176,20 @@ class SimArmDriver(ArmDriver):
             )
         except FeedError as exc:
             raise DriverError(f"arm did not settle: {exc}") from None
+        goal_q = self._goal_q
+        if goal_q is not None and j.arm_goal_id == gid:
+            short = float(np.abs(np.asarray(j.arm_q_rad) - goal_q).max())
+            if short > self.SHORT_OF_GOAL_RAD:
+                # The controller halted the motion itself (its lease ran out): not "done".
+                raise DriverError(f"the arm stopped {short:.4f} rad short of its goal: the"
+                                  " arm controller halted it (no keepalive within its lease)")
         return int(j.header.stamp_ns)
 
     def stop(self) -> None:
         j = self._joints()
         with self._lock:
             self.goal_id = next(self.ids)
+            self._goal_q = None
             self.pub.put(
                 SimActuate(
                     header=self.header(),

@@ -71,6 +71,7 @@ class World:
         time_scale: float = 1.0,
         publish_hz: float = 100.0,
         truth_hz: float = 20.0,
+        rest_publish_hz: float = 20.0,
     ) -> None:
         self.bus = bus
         self.keys = bus.keys
@@ -78,6 +79,10 @@ class World:
         self.time_scale = time_scale
         self.publish_period = 1.0 / publish_hz
         self.truth_period = 1.0 / truth_hz
+        # A cell at rest changes nothing between messages: a slower stream there saves the
+        # world, the drivers, the router and the cameras decoding ~1/3 core on 2 cores.
+        self.rest_publish_period = max(self.publish_period, 1.0 / rest_publish_hz)
+        self.rest_truth_period = max(self.truth_period, self.rest_publish_period)
         self.lock = threading.Lock()
         t = float(self.ph.data.time)
         self.arm = Trajectory(self.ph.arm_q(), self.ph.arm_q(), t, 0.0, 0)
@@ -310,6 +315,7 @@ class World:
         was_moving = False
         while not stop.is_set():
             with self.lock:
+                changed = not self.inbox.empty()
                 while not self.inbox.empty():
                     kind, msg = self.inbox.get_nowait()
                     if kind == "actuate":
@@ -322,13 +328,17 @@ class World:
                 self.ph.step(chunk)
                 moving = any(self._moving(float(self.ph.data.time)))
                 now = time.monotonic()
-                # Publish on a fixed period, and at once when motion ends, so that a driver
-                # waiting for "settled" is not held back by the period.
-                if now - last_pub >= self.publish_period or moving != was_moving:
+                # Publish on a fixed period (slower at rest), at once when motion starts or
+                # ends, so that a driver waiting for "settled" is not held back by the
+                # period, and at once after a goal or control (a light switched).
+                period, truth_period = ((self.publish_period, self.truth_period) if moving
+                                        else (self.rest_publish_period, self.rest_truth_period))
+                if now - last_pub >= period or moving != was_moving or changed:
                     # Ground truth too when motion starts or ends: an experiment then finds
                     # the settled state at the very stamp the arm reports as "done", even
                     # at full speed, where the next motion may begin within a truth period.
-                    truth = now - last_truth >= self.truth_period or moving != was_moving
+                    truth = (now - last_truth >= truth_period or moving != was_moving
+                             or changed)
                     self._publish(truth)
                     last_pub = now
                     if truth:
@@ -359,7 +369,10 @@ def build_parser() -> argparse.ArgumentParser:
         default=1.0,
         help="1 = real time, 0 = as fast as possible, 0.5 = half speed",
     )
-    p.add_argument("--publish-hz", type=float, default=100.0)
+    p.add_argument("--publish-hz", type=float, default=100.0,
+                   help="joint and scene state while anything moves")
+    p.add_argument("--rest-publish-hz", type=float, default=20.0,
+                   help="joint and scene state (and ground truth) while nothing moves")
     p.add_argument(
         "--light-scale",
         type=float,
@@ -409,7 +422,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                  cfg.kinematic_error_scale, physics.arm_error.summary())
     bus = Bus(read_env().bus_config(args.connect, args.zenoh_config), CellKeys(args.cell), "world")
     try:
-        world = World(bus, physics, time_scale=args.time_scale, publish_hz=args.publish_hz)
+        world = World(bus, physics, time_scale=args.time_scale, publish_hz=args.publish_hz,
+                      rest_publish_hz=args.rest_publish_hz)
         world.light_scale = args.light_scale
         bus.declare_token(bus.keys.alive("world"))
         log.info("world up on cell %r (time scale %s)", args.cell, args.time_scale)

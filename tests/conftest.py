@@ -73,6 +73,13 @@ def assert_tip_found(
 
 
 def start_cell(tag: str, **kw: object) -> CellHandle:
+    """A cell of its own for one test or module; the shared cell stops first (one cell at
+    a time: two on 2 cores starve each other's timing, and the idle one costs ~1.3 cores)."""
+    SHARED.stop()
+    return _start(tag, **kw)
+
+
+def _start(tag: str, **kw: object) -> CellHandle:
     run_dir = tempfile.mkdtemp(prefix=f"vservo-{tag}-")
     launcher = CellLauncher(run_dir, cell=f"t{os.getpid()}{tag}", **kw)  # type: ignore[arg-type]
     try:
@@ -88,9 +95,42 @@ def start_cell(tag: str, **kw: object) -> CellHandle:
     return CellHandle(launcher)
 
 
+class SharedCell:
+    """The cell that tests which do not break it share. It runs only while such tests run:
+    any other test (a unit test, a test with a cell of its own) stops it, and the next test
+    that uses it starts it again. Attributes are those of the running :class:`CellHandle`
+    (read them at use: a restarted cell has a new endpoint)."""
+
+    def __init__(self) -> None:
+        self._h: CellHandle | None = None
+        self.starts = 0
+
+    def handle(self) -> CellHandle:
+        if self._h is None:
+            self._h = _start("shared", fps=5.0, record=False)
+            self.starts += 1
+        return self._h
+
+    def stop(self) -> None:
+        if self._h is not None:
+            h, self._h = self._h, None
+            h.close()
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self.handle(), name)
+
+
+SHARED = SharedCell()
+
+
 @pytest.fixture(scope="session")
 def cell() -> Iterator[CellHandle]:
-    """One cell shared by the integration tests that do not break it."""
-    h = start_cell("shared", fps=5.0, record=False)
-    yield h
-    h.close()
+    """One cell shared by the integration tests that do not break it (see :class:`SharedCell`)."""
+    yield SHARED  # type: ignore[misc]
+    SHARED.stop()
+
+
+@pytest.fixture(autouse=True)
+def _one_cell_at_a_time(request: pytest.FixtureRequest) -> None:
+    if "cell" not in request.fixturenames:
+        SHARED.stop()

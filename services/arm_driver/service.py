@@ -54,6 +54,8 @@ class ArmService(Service):
         self.cfg = ArmConfig.from_args(args)
         self.busy = threading.Lock()
         self.cancel = threading.Event()
+        self._halt_reason = ""
+        """Why the running motion was halted (its reply says so)."""
         self.driver: ArmDriver | None = None
         self._lease_lock = threading.Lock()
         self._lease: tuple[int, float, float, str] | None = None
@@ -105,7 +107,7 @@ class ArmService(Service):
         self.bus.count("watchdog_halt:owner_gone")
         log.error("watchdog: the sender of the running motion is gone (%s): halting the arm", key)
         try:
-            self._halt()
+            self._halt(f"its sender is gone ({key})")
         except DriverError as exc:
             log.error("watchdog could not halt the arm: %s", exc)
 
@@ -125,7 +127,8 @@ class ArmService(Service):
                 log.error("watchdog: no keepalive for command %d from %s for %.0f ms (lease"
                           " %.0f ms): halting the arm", cid, sender, silent * 1e3, lease_s * 1e3)
                 try:
-                    self._halt()
+                    self._halt(f"no keepalive from {sender} for {silent * 1e3:.0f} ms (lease"
+                               f" {lease_s * 1e3:.0f} ms)")
                 except DriverError as exc:
                     log.error("watchdog could not halt the arm: %s", exc)
 
@@ -133,7 +136,7 @@ class ArmService(Service):
 
     def on_stop_topic(self, cmd: ArmCommand) -> None:
         if isinstance(cmd.action, Stop):
-            self._halt()
+            self._halt("stop on the stop topic")
         else:
             self.bus.count("stop_topic_not_stop")
             log.warning(
@@ -141,8 +144,9 @@ class ArmService(Service):
                 type(cmd.action).__name__,
             )
 
-    def _halt(self) -> None:
+    def _halt(self, reason: str) -> None:
         assert self.driver is not None
+        self._halt_reason = reason
         self.cancel.set()
         self.driver.stop()
 
@@ -179,7 +183,11 @@ class ArmService(Service):
         trace = [Stamp(stage="arm_rx", stamp_ns=time.time_ns())]
         action = cmd.action
         if isinstance(action, Stop):
-            self._halt()
+            self._halt("stop command")
+            # The halted motion's waiter lets go of the arm within a joint-state period; reply
+            # once it has, so that a command sent after this reply is not refused as busy.
+            if self.busy.acquire(timeout=1.0):
+                self.busy.release()
             return self._reply(cmd, "done", "stopped", trace=trace)
         try:
             self._admit(cmd)
@@ -195,6 +203,7 @@ class ArmService(Service):
         handed_off = False  # a non-waiting move's settle thread releases the lock itself
         try:
             self.cancel.clear()
+            self._halt_reason = ""
             if cmd.lease_ms > 0:
                 with self._lease_lock:
                     self._lease = (cmd.command_id, cmd.lease_ms * 1e-3, time.monotonic(),
@@ -221,6 +230,9 @@ class ArmService(Service):
             try:
                 done = self.driver.wait_settled(self.cfg.settle_timeout_s, self.cancel)
             except DriverError as exc:
+                if self.cancel.is_set():
+                    return self._reply(cmd, "rejected", f"halted: {self._halt_reason}",
+                                       trace=trace)
                 return self._reply(cmd, "rejected", str(exc), trace=trace)
             trace.append(Stamp(stage="arm_done", stamp_ns=done))
             return self._reply(cmd, "done", done_ns=done, trace=trace)

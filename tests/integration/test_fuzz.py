@@ -87,7 +87,6 @@ def health(cell: CellHandle) -> dict[str, m.Health]:
                                                 m.Health, timeout_s=3.0)}
 
 
-@pytest.mark.xfail(strict=False, reason="known, issue 9 left: after the fuzzing the final move_by was refused 'busy: another motion is in progress' in two full runs; runs and reports, does not block until the arm driver's motion bookkeeping is fixed")
 def test_fuzz_every_key(cell: CellHandle) -> None:
     ex = examples()
     tgts = targets(cell)
@@ -133,6 +132,9 @@ def test_fuzz_every_key(cell: CellHandle) -> None:
     for name, mb in after.items():
         assert mb - before.get(name, mb) < 40.0, f"{name} grew {mb - before[name]:.0f} MB"
     assert cell.launcher.events == []
-    # Still serving.
+    # Still serving. A fuzzed command may be a valid one that started a slow motion of its
+    # own (seen: a MoveRelative with a tiny speed scale); a stop ends it, and then the cell
+    # must take the next command at once.
+    assert cell.client.stop().status == "done"
     r = cell.client.move_by((0.0, 0.0, 0.0))
     assert r.status == "done"
