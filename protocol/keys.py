@@ -88,6 +88,10 @@ class CellKeys:
     def features_measure(self) -> str:
         return self._k("features/measure")
 
+    @property
+    def features_acquire_templates(self) -> str:
+        return self._k("features/acquire_templates")
+
     # controller
     @property
     def servo_status(self) -> str:

@@ -33,6 +33,7 @@ QOS = {
     "camera/stereo/capture": "request: default QoS; reply carries the frame",
     "camera/overhead/capture": "request: default QoS; reply carries the frame",
     "features/measure": "request: default QoS",
+    "features/acquire_templates": "request: default QoS",
     "health/*": "state: DROP, express; query: default QoS",
 }
 
@@ -49,6 +50,7 @@ KEYS: list[tuple[str, str, str]] = [
     ("head_command", "query", "HeadCommand -> CommandReply"),
     ("features", "pub/sub", "Features"),
     ("features_measure", "query", "MeasureRequest -> Features"),
+    ("features_acquire_templates", "query", "AcquireTemplatesRequest -> AcquireTemplatesReply"),
     ("servo_status", "pub/sub", "ServoStatus"),
     ("controller_job", "query", "JobRequest -> JobReply"),
     ("calibration", "pub/sub", "Calibrated"),

@@ -45,7 +45,13 @@ from protocol.messages.controller import (
     JobRequest,
     ServoStatus,
 )
-from protocol.messages.features import Features, MeasureRequest, PointFeature
+from protocol.messages.features import (
+    AcquireTemplatesReply,
+    AcquireTemplatesRequest,
+    Features,
+    MeasureRequest,
+    PointFeature,
+)
 from protocol.messages.head import HeadCommand, HeadState, HeadStateMsg
 from protocol.messages.health import ErrorReply, Health, Ping
 from protocol.messages.sim import (
@@ -72,6 +78,8 @@ ALL_MESSAGES: tuple[type[Message], ...] = (
     CommandReply,
     Features,
     MeasureRequest,
+    AcquireTemplatesRequest,
+    AcquireTemplatesReply,
     ServoStatus,
     Calibrated,
     JobRequest,
@@ -93,6 +101,8 @@ __all__ = [
     "MAX_LIST",
     "SCHEMA_VERSION",
     "_DTYPES",
+    "AcquireTemplatesReply",
+    "AcquireTemplatesRequest",
     "ArmAction",
     "ArmCommand",
     "ArmGoal",

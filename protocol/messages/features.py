@@ -54,3 +54,29 @@ class MeasureRequest(Message, kw_only=True):
         default_factory=lambda: ["hand_tip"]
     )
     timeout_s: Annotated[float, Meta(gt=0, le=60)] = 3.0
+
+
+class AcquireTemplatesRequest(Message, kw_only=True):
+    """Ask the features service to take each camera's finger-tip template from a frame
+    captured after ``not_before_ns`` (the hand at rest, both finger tips in view: a set-up
+    step, e.g. at the first calibration place)."""
+
+    header: Header
+    not_before_ns: NonNeg = 0
+    timeout_s: Annotated[float, Meta(gt=0, le=60)] = 3.0
+
+
+class AcquireTemplatesReply(Message, kw_only=True):
+    """The answer to :class:`AcquireTemplatesRequest`. ``ok``: both cameras' templates were
+    taken and are used from now on; otherwise neither changed and ``message`` says why (the
+    detector's reason). ``header.stamp_ns`` is the capture instant of the frame used."""
+
+    header: Header
+    ok: bool
+    message: Text
+    confidence: Annotated[list[Annotated[float, Meta(ge=0, le=1)]], Meta(max_length=8)] = []
+    """Per camera (0 left, 1 right), the hand-tip detection's confidence in that frame;
+    empty when no frame was measured."""
+    saved_path: Text = ""
+    """Where the templates were saved (the service's ``--tip-templates``); empty: in memory
+    only."""

@@ -4,6 +4,11 @@ Two paths: every streamed stereo frame is measured and the result published (vie
 recorder), and a ``measure`` request asks the image server for a frame captured after a
 given instant and answers with its features, which is what a servo cycle's measurement
 function f_ms uses: no race between a motion's end and the frame that measures it.
+
+A set-up step, ``acquire_templates``, takes each camera's finger-tip template from a
+frame captured the same way (the hand at rest, both finger tips in view) and uses it from
+then on instead of the drawn one; a refusal (tip not found, too close to the border)
+changes neither camera's template and says why.
 """
 
 from __future__ import annotations
@@ -12,12 +17,16 @@ import argparse
 import logging
 import threading
 import time
+from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 
 import numpy as np
 
 from protocol.bus import Refusal, RemoteError, RequestTimeout
 from protocol.messages import (
+    AcquireTemplatesReply,
+    AcquireTemplatesRequest,
     CaptureRequest,
     Features,
     HeadState,
@@ -29,6 +38,7 @@ from protocol.messages import (
 )
 from services.features.cameras import CameraDetectors
 from services.features.config import FeaturesConfig
+from services.features.handtip import TemplateError
 from services.features.types import PointResult
 from vservo.runtime import Service
 
@@ -60,14 +70,14 @@ class FeaturesService(Service):
                 self.keys.stereo_frames, StereoFrame, self.on_frame, latest_only=True
             )
         self.bus.serve(self.keys.features_measure, MeasureRequest, self.on_measure, workers=2)
+        self.bus.serve(
+            self.keys.features_acquire_templates, AcquireTemplatesRequest, self.on_acquire_templates
+        )
 
     def _camera(self, cam: int, image: Image, kinds: tuple[str, ...] | list[str],
                 head: HeadState | None = None) -> tuple[list[PointFeature], dict[str, float]]:
         """Everything measured in one camera's image."""
-        img = image.to_array()
-        if img.ndim != 2:
-            self.bus.count("not_monochrome")
-            img = np.asarray(img[..., 0])
+        img = self._grey(image)
         points: list[PointFeature] = []
         scalars: dict[str, float] = {}
         tip: PointResult | None = None
@@ -85,6 +95,14 @@ class FeaturesService(Service):
         if "sharpness" in kinds and tip is not None and tip.found:
             scalars[f"sharpness_{cam}"] = tip.sharpness
         return points, scalars
+
+    def _grey(self, image: Image) -> np.ndarray:
+        """(H, W) the image's grey levels (the first channel of a colour image, counted)."""
+        img = image.to_array()
+        if img.ndim != 2:
+            self.bus.count("not_monochrome")
+            img = np.asarray(img[..., 0])
+        return img
 
     def measure(self, frame: StereoFrame, kinds: tuple[str, ...] | list[str]) -> Features:
         trace = [*frame.header.trace, Stamp(stage="features_rx", stamp_ns=time.time_ns())]
@@ -132,28 +150,68 @@ class FeaturesService(Service):
             raise Refusal(
                 f"unknown feature kind(s) {bad}; valid kinds: {', '.join(KINDS)}", "bad_request"
             )
+        with self._on_request():
+            return self._measure_fresh(req)
+
+    @contextmanager
+    def _on_request(self) -> Iterator[None]:
+        """While a request is served, the stream's frames are skipped (see on_frame)."""
         with self._count_lock:
             self._measuring += 1
         try:
-            return self._measure_fresh(req)
+            yield
         finally:
             with self._count_lock:
                 self._measuring -= 1
 
-    def _measure_fresh(self, req: MeasureRequest) -> Features:
+    def _capture(self, not_before_ns: int, timeout_s: float) -> StereoFrame:
+        """A frame captured after ``not_before_ns``; Refusal("unavailable") without one."""
         try:
-            frame = self.bus.request(
+            return self.bus.request(
                 self.keys.stereo_capture,
                 CaptureRequest(
-                    header=self.bus.header(),
-                    not_before_ns=req.not_before_ns,
-                    timeout_s=req.timeout_s,
+                    header=self.bus.header(), not_before_ns=not_before_ns, timeout_s=timeout_s
                 ),
                 StereoFrame,
-                timeout_s=req.timeout_s + 1.0,
+                timeout_s=timeout_s + 1.0,
             )
         except (RemoteError, RequestTimeout) as exc:
             raise Refusal(f"no frame from the image server: {exc}", "unavailable") from None
+
+    def _measure_fresh(self, req: MeasureRequest) -> Features:
+        frame = self._capture(req.not_before_ns, req.timeout_s)
         feats = self.measure(frame, req.kinds)
         self.pub.put(feats)
         return feats
+
+    def on_acquire_templates(self, req: AcquireTemplatesRequest) -> AcquireTemplatesReply:
+        """Both cameras' finger-tip templates from a frame captured after
+        ``req.not_before_ns``: ok with the detections' confidences and where they were
+        saved, or ok=False with the detector's reason (neither template changed)."""
+        with self._on_request():
+            frame = self._capture(req.not_before_ns, req.timeout_s)
+            trace = [*frame.header.trace, Stamp(stage="features_rx", stamp_ns=time.time_ns())]
+            images = (self._grey(frame.left), self._grey(frame.right))
+            # The confidences of the detections the templates are taken from, for the
+            # caller's record (acquire_templates detects again on the same images).
+            right = self.pool.submit(self.detectors.hand_tip, 1, images[1])
+            found = (self.detectors.hand_tip(0, images[0]), right.result())
+            confidence = [min(max(r.confidence, 0.0), 1.0) for r in found]
+            try:
+                self.detectors.acquire_templates(images)
+            except TemplateError as exc:
+                self.bus.count("templates_refused")
+                log.warning("finger-tip templates not acquired: %s", exc)
+                ok, message = False, str(exc)
+            else:
+                self.bus.count("templates_acquired")
+                shown = " / ".join(f"{c:.2f}" for c in confidence)
+                ok, message = True, f"finger-tip templates acquired (confidence {shown})"
+                log.info("%s", message)
+        return AcquireTemplatesReply(
+            header=self.bus.header(stamp_ns=frame.header.stamp_ns, trace=trace, stage="features"),
+            ok=ok,
+            message=message[:4000],
+            confidence=confidence,
+            saved_path=(self.detectors.templates_path or "") if ok else "",
+        )

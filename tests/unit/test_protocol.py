@@ -81,6 +81,10 @@ def examples() -> dict[type, m.Message]:
             scalars={"finger_px": 12.0},
         ),
         m.MeasureRequest(header=hdr()),
+        m.AcquireTemplatesRequest(header=hdr(), not_before_ns=5),
+        m.AcquireTemplatesReply(
+            header=hdr(), ok=True, message="acquired", confidence=[0.93, 0.91], saved_path="t.npz"
+        ),
         m.ServoStatus(header=hdr(), task="tour", cycle=1, q=[1.0], q_star=[2.0]),
         m.Calibrated(
             header=hdr(),

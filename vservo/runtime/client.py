@@ -17,6 +17,8 @@ import numpy as np
 
 from protocol.bus import Bus, TypedPublisher
 from protocol.messages import (
+    AcquireTemplatesReply,
+    AcquireTemplatesRequest,
     ArmCommand,
     ArmState,
     ArmStateMsg,
@@ -193,6 +195,22 @@ class CellClient:
         return self.bus.request(
             self.keys.features_measure, req, Features, timeout_s=timeout_s + 3.0, kind="state"
         )
+
+    def acquire_templates(self, not_before_ns: int = 0, timeout_s: float = 5.0
+                          ) -> AcquireTemplatesReply:  # fmt: skip
+        """Have the features service take both cameras' finger-tip templates from a frame
+        captured after ``not_before_ns`` (the hand at rest, both finger tips in view). A
+        refusal the detector explains comes back as ``ok=False`` with its ``message`` (the
+        templates unchanged); no frame as :class:`protocol.bus.RemoteError`."""
+        req = AcquireTemplatesRequest(
+            header=self.bus.header(stage="acquire_templates"),
+            not_before_ns=not_before_ns,
+            timeout_s=timeout_s,
+        )
+        return self.bus.request(
+            self.keys.features_acquire_templates, req, AcquireTemplatesReply,
+            timeout_s=timeout_s + 5.0, kind="state",
+        )  # fmt: skip
 
     # ------------------------------------------------------------ jobs
 

@@ -4,6 +4,8 @@ The hand stops on equidistant places of the working space (:mod:`vservo.calib.pl
 the arm's own hand-tip positions and the tips detected in both images give M1 and M2 by the
 DLT (:func:`vservo.vs.estimate_projection`); then, per camera, the optical axis by servoing
 on two planes (:mod:`.axis`); then the field of sharp view along it (:mod:`.sharp_view`).
+Before the first sample, the features service acquires the finger-tip templates at the
+first place that shows the hand tip in both images (:mod:`.templates`; not fatal).
 The result goes to the calibration file only when everything succeeded; on any failure the
 arm is stopped (by the service), the previous file stays as it was and the job answers
 with the cause.
@@ -30,6 +32,7 @@ from services.controller.jobs.params import (
 )
 from services.controller.jobs.sampling import collect_samples
 from services.controller.jobs.sharp_view import ScanSettings, sharp_view_scan
+from services.controller.jobs.templates import acquire_at_first_place, not_asked
 from vservo import calib
 from vservo.cell import WORKING_SPACE
 from vservo.errors import CalibrationError
@@ -138,7 +141,9 @@ def job_calibrate(ctx: JobContext, params: Params) -> tuple[str, Params]:
     Parameters: ``samples`` (8, 45, 225) or ``nx``, ``ny``, ``nz``; ``output`` (the file;
     default the controller's); the axis servo's (:meth:`AxisSettings.from_params`);
     ``axes`` and ``sharp_view`` (true; false skips that step, and no axes means no sharp
-    view); the scan's (:meth:`ScanSettings.from_params`).
+    view); the scan's (:meth:`ScanSettings.from_params`); ``acquire_templates`` (true:
+    the finger-tip templates from the first place showing the hand tip; the summary's
+    ``templates`` says whether they were acquired or the drawn ones kept, and why).
     """
     t0 = time.monotonic()
     places = calibration_places(params)
@@ -147,11 +152,13 @@ def job_calibrate(ctx: JobContext, params: Params) -> tuple[str, Params]:
     do_axes = bool_param(params, "axes", True)
     do_sharp = bool_param(params, "sharp_view", True) and do_axes
     scan = ScanSettings.from_params(params) if do_sharp else None
+    do_templates = bool_param(params, "acquire_templates", True)
     head = ctx.client.head_state()
     # The image centre (axis servo) and corners (sharp view) depend on the cameras' size.
     first = ctx.client.capture()
     image_size = (first.left.width, first.left.height)
 
+    templates = acquire_at_first_place(ctx, places) if do_templates else not_asked()
     samples = collect_samples(ctx, places, "calibrate")
     cams, P, residuals = _fit_cameras(samples)
     if do_axes:
@@ -187,5 +194,6 @@ def job_calibrate(ctx: JobContext, params: Params) -> tuple[str, Params]:
         "rms_px_right": round(cams[1].rms_px, 4),
         "elapsed_s": round(elapsed, 1),
         "path": saved,
+        "templates": templates,
     }
     return saved, summary

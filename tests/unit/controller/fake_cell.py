@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from protocol.messages import (
+    AcquireTemplatesReply,
     ArmState,
     CommandReply,
     Features,
@@ -132,6 +133,12 @@ class FakeCell:
     def capture(self, not_before_ns: int = 0, timeout_s: float = 3.0) -> Any:
         img = SimpleNamespace(width=SIZE[0], height=SIZE[1])
         return SimpleNamespace(left=img, right=img, capture_ns=self.now_ns + 1)
+
+    def acquire_templates(self, not_before_ns: int = 0, timeout_s: float = 5.0
+                          ) -> AcquireTemplatesReply:  # fmt: skip
+        self.now_ns += 10
+        return AcquireTemplatesReply(header=_header(), ok=True, message="fake",
+                                     confidence=[0.9, 0.9])  # fmt: skip
 
     def measure(
         self, not_before_ns: int = 0, kinds: Any = ("hand_tip",), timeout_s: float = 3.0
