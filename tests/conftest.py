@@ -14,14 +14,20 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 from protocol.bus import Bus, BusConfig
 from protocol.keys import CellKeys
 from protocol.messages import Features, TruthState
+from sim_robot.scene.realism import default_realism, realism_elements
+from vservo.lab.true_image import true_image_px
 from vservo.lab.truth import TruthHistory
 from vservo.launch.launcher import CellLauncher
 from vservo.runtime.client import CellClient
+from vservo.runtime.env import ENV_REALISM
 
 
 class CellHandle:
     def __init__(self, launcher: CellLauncher) -> None:
         self.launcher = launcher
+        self.realism = realism_elements(
+            launcher.extra_env.get(ENV_REALISM) or default_realism())
+        """The realism elements the cell's simulated processes run with."""
         self.bus = Bus(BusConfig(connect=(launcher.endpoint,)), CellKeys(launcher.cell), "test")
         self.client = CellClient(self.bus)
         self.truth = TruthHistory(self.bus)
@@ -36,6 +42,23 @@ class CellHandle:
         self.launcher.stop()
 
 
+ARM_EXACT_MM = 0.5
+"""The true hand tip this close to where it was sent, with an exact arm (the kinematic
+error element off) ..."""
+ARM_KINEMATIC_MM = (0.5, 2.0)
+"""... and within this band with the arm's kinematic error on (issue 9: a real arm without
+kinematic calibration; seed 0 measures 0.97-1.15 mm over the working space)."""
+
+
+def assert_arm_error(h: CellHandle, err_mm: float) -> None:
+    """The true tip ``err_mm`` from where the arm was sent: as the cell's arm allows."""
+    if "kinematic" in h.realism:
+        lo, hi = ARM_KINEMATIC_MM
+        assert lo <= err_mm <= hi, f"true tip {err_mm:.3f} mm from the goal: kinematic error"
+    else:
+        assert err_mm < ARM_EXACT_MM, f"true tip {err_mm:.3f} mm from the goal: exact arm"
+
+
 TIP_PX_TOLERANCE = 1.0
 """A hand tip found this close to the true one projected (px): issue 9's target for the
 detector over the working space (max <= 1 px; README: max 0.58 px point-sampled)."""
@@ -44,16 +67,7 @@ detector over the working space (max <= 1 px; README: max 0.58 px point-sampled)
 def true_px(truth: TruthState, cam: int, p_base_m: object) -> np.ndarray:
     """Where the point ``p_base_m`` (3,) appears in camera ``cam``'s image, (2,) px: the
     true camera's projection with its lens distortion (OpenCV's model). Evaluation only."""
-    c = truth.cameras[cam]
-    K = np.array(c.K).reshape(3, 3)
-    x_cam = np.linalg.solve(K, np.array(c.P).reshape(3, 4) @ np.append(np.asarray(p_base_m), 1.0))
-    x, y = x_cam[:2] / x_cam[2]
-    k1, k2, p1, p2, k3 = c.dist_coeffs
-    r2 = x * x + y * y
-    radial = 1 + k1 * r2 + k2 * r2**2 + k3 * r2**3
-    xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
-    yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
-    return np.array([K[0, 0] * xd + K[0, 1] * yd + K[0, 2], K[1, 1] * yd + K[1, 2]])
+    return true_image_px(truth.cameras[cam], p_base_m)[0]
 
 
 def assert_tip_found(
@@ -107,7 +121,9 @@ class SharedCell:
 
     def handle(self) -> CellHandle:
         if self._h is None:
-            self._h = _start("shared", fps=5.0, record=False)
+            # Frames on request only: every test here measures on request, and a realistic
+            # stereo pair costs ~0.3 s of render on 2 cores (streaming would starve the rest).
+            self._h = _start("shared", fps=0.0, record=False)
             self.starts += 1
         return self._h
 

@@ -48,6 +48,8 @@ log = logging.getLogger("vservo.arm_driver")
 
 class ArmService(Service):
     name = "arm_driver"
+    HALT_RELEASE_S = 0.5
+    """How long a command waits for a just-halted motion to let go of the arm."""
 
     def __init__(self, args: argparse.Namespace) -> None:
         super().__init__(args)
@@ -184,10 +186,6 @@ class ArmService(Service):
         action = cmd.action
         if isinstance(action, Stop):
             self._halt("stop command")
-            # The halted motion's waiter lets go of the arm within a joint-state period; reply
-            # once it has, so that a command sent after this reply is not refused as busy.
-            if self.busy.acquire(timeout=1.0):
-                self.busy.release()
             return self._reply(cmd, "done", "stopped", trace=trace)
         try:
             self._admit(cmd)
@@ -195,7 +193,11 @@ class ArmService(Service):
             self.bus.count("rejected:" + exc.code)
             log.warning("command %d rejected: %s", cmd.command_id, exc)
             return self._reply(cmd, "rejected", str(exc), trace=trace)
-        if not self.busy.acquire(blocking=False):
+        # A halted motion's waiter lets go of the arm within a joint-state period: a command
+        # sent right after a stop waits that long; one sent during a motion is refused.
+        halted = self.cancel.is_set()
+        if not (self.busy.acquire(timeout=self.HALT_RELEASE_S) if halted
+                else self.busy.acquire(blocking=False)):
             self.bus.count("rejected:busy")
             return self._reply(
                 cmd, "rejected", "busy: another motion is in progress; wait for it or send stop",

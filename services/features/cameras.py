@@ -60,6 +60,7 @@ class CameraDetectors:
     def params_from(args: object) -> HandTipParams:
         """Detector settings from the service's flags (absent flags keep the defaults)."""
         p = HandTipParams()
+        # getattr: the detectors also run outside the service (labs, tests) with a subset.
         return replace(
             p,
             end_face_depth_mm=float(getattr(args, "finger_end_face_mm", p.end_face_depth_mm)),

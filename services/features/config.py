@@ -19,6 +19,20 @@ class FeaturesConfig:
         0.0, help="fault injection: add this much time to every measurement (tests)"
     )
     """Fault injection for tests and drills: extra time spent per measurement."""
+    finger_end_face_mm: float = flag(
+        3.0, help="thickness of the fingers' flat end face towards the cameras (0: knife edges)"
+    )
+    """The gripper's fingers end in a flat face this thick (the cell's: 3 mm); the hand tip
+    is the face's middle, which the image does not show (HandTipParams.end_face_depth_mm).
+    The launcher passes 0 for a simulated cell whose ``fingers`` realism element is off."""
+    view_elevation_deg: float = flag(
+        15.0, help="elevation of the cameras' viewing rays over the working space (deg)"
+    )
+    """Used with the end face only (HandTipParams.view_elevation_deg)."""
+    tip_templates: str | None = flag(
+        None, help="finger-tip templates acquired at set-up (.npz): loaded at start, saved"
+        " when acquired again", metavar="PATH"
+    )
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> FeaturesConfig:

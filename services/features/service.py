@@ -56,7 +56,7 @@ class FeaturesService(Service):
         self.cfg = FeaturesConfig.from_args(args)
         # One hand-tip detector (template, last width) and spot reference per camera.
         self.detectors = CameraDetectors(
-            CameraDetectors.params_from(args), getattr(args, "tip_templates", None)
+            CameraDetectors.params_from(args), self.cfg.tip_templates
         )
         self.pool = ThreadPoolExecutor(max_workers=2, thread_name_prefix="camera")
         self._last_seq: int | None = None

@@ -173,6 +173,12 @@ class SceneConfig:
         """Every realism element on (their settings: :mod:`sim_robot.scene.realism`)."""
         return cls(**{**realism_fields("on", render_samples()), **overrides})
 
+    @classmethod
+    def ideal(cls, **overrides: Any) -> SceneConfig:
+        """Every realism element off: the idealised cell (exact arm, point-sampled, no
+        noise, knife-edge fingers), for checks of the maths against exact figures."""
+        return cls(**{**realism_fields("off", render_samples()), **overrides})
+
     def with_realism(self, spec: str | Iterable[str]) -> SceneConfig:
         """This config with exactly the elements of ``spec`` on and every other one off:
         ``"on"``, ``"off"`` (the idealised cell) or names such as ``"antialias,shadows"``;

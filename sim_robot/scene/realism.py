@@ -1,8 +1,8 @@
 """The realism elements of the simulated cell: what each one is, its realistic setting.
 
 Every element is switchable on its own (a :class:`~sim_robot.scene.SceneConfig` field);
-the defaults are the idealised cell (:data:`DEFAULT_REALISM`); :meth:`SceneConfig.realistic`
-(or ``VSERVO_REALISM=on`` for every simulated process) turns all of them on,
+by default all are on (:data:`DEFAULT_REALISM`); :meth:`SceneConfig.ideal` (or
+``VSERVO_REALISM=off`` for every simulated process) turns all of them off,
 ``VSERVO_REALISM=antialias,shadows`` a few (and the others off). The settings below are
 chosen and stated here.
 
@@ -110,12 +110,13 @@ def lens_margin_px(k1: float, focal_px: float, width_px: int, height_px: int) ->
     return math.ceil(-k1 * r**3 * focal_px * 1.05) + 2
 
 
-DEFAULT_REALISM = "off"
+DEFAULT_REALISM = "on"
 """The realism of every ``SceneConfig()``: of the running cell (world and simulated cameras
-build their config with the defaults) and of the experiments. ``"off"``: the idealised cell
-(today's figures). THE ONE SWITCH: ``"on"`` makes every element the default (or a list of
-element names, e.g. ``"antialias,shadows,texture"``, some of them). The arm driver's
-kinematics stay nominal whatever it says (:func:`~sim_robot.scene.nominal_arm_model`)."""
+build their config with the defaults) and of the experiments. ``"on"``: every element, the
+cell as a real one would be; ``VSERVO_REALISM=off`` (or :meth:`SceneConfig.ideal`) is the
+idealised cell, a list of element names (e.g. ``"kinematic,sensor"``) some of them. The
+arm driver's kinematics stay nominal whatever it says
+(:func:`~sim_robot.scene.nominal_arm_model`)."""
 
 REALISM_ELEMENTS: dict[str, dict[str, Any]] = {
     "antialias": {"render_samples": REALISTIC_RENDER_SAMPLES},

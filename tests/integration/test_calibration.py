@@ -55,12 +55,17 @@ def test_calibration_matches_the_true_cameras(cell: CellHandle, calibrated) -> N
     for cam in ("left", "right"):
         row = ev[cam]
         print(cam, {k: row[k] for k in ("reprojection_rms_px", "M_vs_true_projection_max_px",
+                                        "M_vs_true_image_max_px",
                                         "centre_error_mm", "axis_angle_deg",
                                         "axis_offset_at_centre_mm", "sharp_view_mm",
                                         "sharp_view_true_mm", "sharp_view_bounded")})
         assert row["reprojection_rms_px"] < 0.3, row
-        # The DLT from 8 corners predicts the true projection over the whole working space.
-        assert row["M_vs_true_projection_max_px"] < 1.0, row
+        # The DLT from 8 corners predicts, over the whole working space, where the hand tip
+        # appears when the arm is sent to a place: the true tip (the arm's kinematic error)
+        # through the true lens; with an exact arm and lens, the true projection itself.
+        assert row["M_vs_true_image_max_px"] < 1.0, row
+        if not {"kinematic", "distortion"} & set(cell.realism):
+            assert row["M_vs_true_projection_max_px"] < 1.0, row
         assert abs(row["fx_px"][0] - row["fx_px"][1]) / row["fx_px"][1] < 0.02, row
         assert row["centre_error_mm"] < CENTRE_TOLERANCE_MM, row
         assert row["axis_angle_deg"] < 0.5, row

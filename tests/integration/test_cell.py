@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from services.controller.jobs import TipSample  # noqa: F401  (job output schema)
-from tests.conftest import CellHandle
+from tests.conftest import CellHandle, assert_arm_error
 from vservo.cell import WORKING_SPACE
 from vservo.lab.truth import evaluate_samples
 from vservo.runtime.client import CommandRejected
@@ -24,9 +24,12 @@ def test_arm_reaches_commanded_positions(cell: CellHandle) -> None:
     for p in targets:
         reply = cell.client.move_to(p)
         assert reply.status == "done" and reply.done_ns > 0
+        # The control unit reaches its own goal (repeatability, issue 9: < 0.05 mm) ...
+        reported = np.array(reply.arm.p_tip_base_m)
+        assert np.linalg.norm(reported - p) * 1e3 < 0.05, (reported, p)
+        # ... and the true tip is where its model puts it, up to the arm's kinematic error.
         true_tip = np.array(cell.truth.at(reply.done_ns).p_tip_base_m)
-        err_mm = np.linalg.norm(true_tip - p) * 1e3
-        assert err_mm < 0.5, f"hand tip {err_mm:.3f} mm from {p}"
+        assert_arm_error(cell, float(np.linalg.norm(true_tip - p) * 1e3))
 
 
 def test_target_outside_working_space_is_refused(cell: CellHandle) -> None:
@@ -58,5 +61,5 @@ def test_hand_tip_detection_over_the_grid(cell: CellHandle, tmp_path) -> None:
     assert ev["frames_after_motion"]
     for s in samples:
         assert s["capture_ns"] >= s["done_ns"] > 0
-    # ... and show the arm at rest at the place it was sent to.
-    assert ev["arm_error_mm"]["max"] < 0.5
+    # ... and show the arm at rest at the place it was sent to (up to its kinematic error).
+    assert_arm_error(cell, ev["arm_error_mm"]["max"])

@@ -82,7 +82,6 @@ def _wait_alive(h: CellHandle, names: set[str], timeout_s: float) -> float:
     raise AssertionError(f"not alive after {timeout_s} s: {names - _alive(h)}")
 
 
-@pytest.mark.xfail(strict=False, reason="known, issue 9 left: the arm came to rest 225 and 363 ms after the controller was killed in two full runs on 2 cores (limit 200 ms); runs and reports, does not block until the halt path is made faster")
 def test_killing_the_commanding_controller_halts_the_arm_at_once(fresh: CellHandle) -> None:
     h = fresh
     h.client.move_to(WORKING_SPACE.corners()[0])
@@ -338,11 +337,12 @@ KILLED_MID_SERVO: dict[str, str | None] = {
     "head_driver": None,
 }
 """What a servo task must end with when the service is killed during it (None: success)."""
+OUTAGE_S = 6.0
+"""How long a killed service stays down before the launcher restarts it."""
 SERVO_END_MM = 2.0
-"""A light-spot servo in this cell (the default: point-sampled renders) ends within this
-of the goal per coordinate: issue 9 measured 1.5-1.9 mm off in depth with the default cell
-(goals off the centre), here (centre, 8 samples, no axes) up to 1.07 mm; one that stopped
-early would be tens of mm off (it starts 140 mm away)."""
+"""A light-spot servo in this cell ends within this of the goal per coordinate (centre,
+8 samples, no axes: measured up to 1.07 mm in the idealised cell); one that stopped early
+would be tens of mm off (it starts 140 mm away)."""
 
 
 def test_killing_any_other_service_during_a_servo_task(fresh: CellHandle, tmp_path) -> None:
@@ -374,7 +374,9 @@ def test_killing_any_other_service_during_a_servo_task(fresh: CellHandle, tmp_pa
             t = threading.Thread(target=run, daemon=True)
             t.start()
             assert seen.wait(30), "the servo task never started"
-            h.launcher.kill(victim)
+            # Down for longer than a measurement waits (3 s): a quick restart could answer
+            # the controller's next request, and the servo would ride the fault out.
+            h.launcher.kill(victim, hold_down_s=0.0 if expect is None else OUTAGE_S)
             t.join(60)
             r = box["r"]
             assert isinstance(r, m.JobReply), (victim, r)

@@ -87,6 +87,26 @@ def health(cell: CellHandle) -> dict[str, m.Health]:
                                                 m.Health, timeout_s=3.0)}
 
 
+def _drained(cell: CellHandle, quiet_s: float = 1.0, timeout_s: float = 30.0) -> None:
+    """Wait until the arm driver has worked off what the fuzzing queued: a fuzzed request
+    the caller gave up on (timed out) may still wait for a worker, and a valid fuzzed stop
+    handled late would halt the next motion. Done when its counters rest for ``quiet_s``."""
+    def total() -> int:
+        c = health(cell)["arm_driver"].counters
+        return sum(v for k, v in c.items() if k.endswith(cell.keys.arm_command))
+
+    deadline = time.monotonic() + timeout_s
+    last, since = total(), time.monotonic()
+    while time.monotonic() < deadline:
+        time.sleep(0.25)
+        now = total()
+        if now != last:
+            last, since = now, time.monotonic()
+        elif time.monotonic() - since >= quiet_s and not cell.client.arm_state().moving:
+            return
+    raise AssertionError(f"the arm driver was still busy {timeout_s:.0f} s after the fuzzing")
+
+
 def test_fuzz_every_key(cell: CellHandle) -> None:
     ex = examples()
     tgts = targets(cell)
@@ -135,6 +155,7 @@ def test_fuzz_every_key(cell: CellHandle) -> None:
     # Still serving. A fuzzed command may be a valid one that started a slow motion of its
     # own (seen: a MoveRelative with a tiny speed scale); a stop ends it, and then the cell
     # must take the next command at once.
+    _drained(cell)
     assert cell.client.stop().status == "done"
     r = cell.client.move_by((0.0, 0.0, 0.0))
     assert r.status == "done"

@@ -52,7 +52,6 @@ def _lab(h: CellHandle, run_dir: str) -> Lab:
     return Lab(h.launcher.endpoint, h.launcher.cell, run_dir)
 
 
-@pytest.mark.xfail(strict=False, reason="known, issue 9 left: with the new hand-tip detector one Table 3 trial (wide cameras, kinematic error on) lost the tip at cycle 5: 'a finger end could not be measured'; runs and reports, does not block until the detector holds off-axis")
 def test_table3_row_converges_and_beats_look_and_move(wide_cell: CellHandle, tmp_path) -> None:
     row = s10.Row(
         key="row 5",

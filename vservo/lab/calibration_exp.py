@@ -23,6 +23,7 @@ from protocol.messages import TruthState
 from vservo import calib
 from vservo.cell import WORKING_SPACE
 from vservo.lab.lab import Lab, lab
+from vservo.lab.true_image import true_image_px, true_tips_base_m
 from vservo.runtime.jobs import run_job
 from vservo.runtime.rundir import stamp_iso
 from vservo.vs import Line, decompose, line_angle_deg, line_distance_at, project
@@ -71,12 +72,17 @@ def evaluate_calibration(cal: calib.Calibration, t: TruthState) -> dict[str, Any
     """M decomposition vs the true camera; estimated axis vs the true axis."""
     centre = np.array(WORKING_SPACE.centre_base_m)
     grid = WORKING_SPACE.grid(5, 9, 5)
+    true_tips = true_tips_base_m(grid)
     out: dict[str, Any] = {}
     for cam, cc in enumerate(cal.cameras):
         P_true = np.array(t.cameras[cam].P).reshape(3, 4)
         K_true = np.array(t.cameras[cam].K).reshape(3, 3)
         est = decompose(cc.matrix)
         dproj = np.linalg.norm(project(cc.matrix, grid) - project(P_true, grid), axis=1)
+        # Where the hand tip appears when the arm is sent to each place: its true tip (the
+        # arm's kinematic error) through the true lens (distortion). M can do no better.
+        dimg = np.linalg.norm(
+            project(cc.matrix, grid) - true_image_px(t.cameras[cam], true_tips), axis=1)
         row: dict[str, Any] = {
             "reprojection_rms_px": cc.rms_px,
             "reprojection_max_px": cc.max_px,
@@ -84,6 +90,8 @@ def evaluate_calibration(cal: calib.Calibration, t: TruthState) -> dict[str, Any
             "rejected": len(cc.rejected),
             "M_vs_true_projection_rms_px": float(np.sqrt(np.mean(dproj**2))),
             "M_vs_true_projection_max_px": float(dproj.max()),
+            "M_vs_true_image_rms_px": float(np.sqrt(np.mean(dimg**2))),
+            "M_vs_true_image_max_px": float(dimg.max()),
             "fx_px": [est.fx, float(K_true[0, 0])],
             "fy_px": [est.fy, float(K_true[1, 1])],
             "cx_px": [est.cx, float(K_true[0, 2])],

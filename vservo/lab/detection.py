@@ -135,15 +135,17 @@ class _Cell:
 
 
 def _open_cell(cfg: Any, seed: int) -> _Cell:
-    from services.features.handtip import HandTipDetector
+    from services.features.handtip import HandTipDetector, HandTipParams
     from sim_robot.physics import CellPhysics
     from sim_robot.render import StereoRenderer
 
     ph = CellPhysics(cfg)
     cell = _Cell(cfg, ph, StereoRenderer(ph.model, cfg))
     imgs = cell.renderer.render_stereo(ph.data, FOCUS_M, 0.5, np.random.default_rng(seed))
+    # Configured for the cell's fingers as the features service is (the launcher's flag).
+    params = HandTipParams(end_face_depth_mm=float(cfg.finger_end_face_m) * 1e3)
     for img in imgs:
-        det = HandTipDetector()
+        det = HandTipDetector(params)
         r = det.detect(img)
         acquire = getattr(det, "acquire_template", None)
         if acquire is None:

@@ -24,8 +24,9 @@ from dataclasses import dataclass, field
 
 from protocol.bus import Bus, BusConfig
 from protocol.keys import CellKeys, service_from_key
+from sim_robot.scene.realism import default_realism, realism_elements
 from vservo.launch import graph
-from vservo.runtime.env import child_environ
+from vservo.runtime.env import ENV_REALISM, child_environ
 
 log = logging.getLogger("vservo.launch.launcher")
 
@@ -137,13 +138,22 @@ class CellLauncher:
         return [
             ProcSpec(
                 n.name,
-                n.argv(params, sys.executable, self.service_args.get(n.name, ())),
+                n.argv(params, sys.executable,
+                       [*self._sim_args(n.name), *self.service_args.get(n.name, ())]),
                 env=dict(n.env),
                 restart=n.restart,
                 announces=n.announces,
             )
             for n in graph.nodes(router=self.router, record=self.record)
         ]
+
+    def _sim_args(self, name: str) -> list[str]:
+        """Flags that make a service match the simulated cell it runs in: knife-edge fingers
+        (the ``fingers`` realism element off) have no end face to correct for."""
+        if name != "features":
+            return []
+        spec = self.extra_env.get(ENV_REALISM) or default_realism()
+        return [] if "fingers" in realism_elements(spec) else ["--finger-end-face-mm", "0"]
 
     def _spawn(self, spec: ProcSpec) -> None:
         env = child_environ(graph.ENV_DEFAULTS, {**graph.ENV, **self.extra_env, **spec.env})

@@ -120,7 +120,7 @@ VARIABLES: tuple[Variable, ...] = (
     Variable(ENV_NOISE_SIGMA, "noise_sigma", "0.5", "simulated camera driver",
              "sensor noise in grey levels when the driver's options give none (the image"
              " server always gives its `--noise-sigma`)"),
-    Variable(ENV_REALISM, "realism", "off", "world, simulated camera and arm drivers",
+    Variable(ENV_REALISM, "realism", "on", "world, simulated camera and arm drivers",
              "realism of the simulated cell: `on`, `off` or element names, e.g."
              " `antialias,sensor,kinematic` (sim_robot/scene/realism.py lists them)"),
 )

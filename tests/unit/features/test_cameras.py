@@ -61,8 +61,16 @@ def test_spot_reference_only_at_its_head_pose(spot_pairs: list[tuple[Shot, Shot]
 
 
 def test_flags_reach_the_detector() -> None:
-    args = argparse.Namespace(finger_end_face_mm=3.0, view_elevation_deg=18.0)
+    from services.features.config import build_parser
+
+    args = build_parser().parse_args(["--finger-end-face-mm", "2.5", "--view-elevation-deg",
+                                      "18", "--tip-templates", "t.npz"])
     p = CameraDetectors.params_from(args)
-    assert p.end_face_depth_mm == 3.0 and p.view_elevation_deg == 18.0
+    assert p.end_face_depth_mm == 2.5 and p.view_elevation_deg == 18.0
+    assert args.tip_templates == "t.npz"
+    # The service's defaults are the cell's fingers (3 mm end faces); the detector's own
+    # default, outside the service, is a knife edge.
+    p = CameraDetectors.params_from(build_parser().parse_args([]))
+    assert p.end_face_depth_mm == 3.0 and p.view_elevation_deg == 15.0
     p = CameraDetectors.params_from(argparse.Namespace())
-    assert p.end_face_depth_mm == 0.0 and p.view_elevation_deg == 15.0
+    assert p.end_face_depth_mm == 0.0
