@@ -7,9 +7,10 @@
 * A spot-off reference frame per camera for the light spot, valid for the head pose it was
   taken at: a frame taken at another pose (or zoom) is measured without it.
 
-Acquisition and references are set through :meth:`CameraDetectors.acquire_templates` and
-:meth:`CameraDetectors.set_spot_reference`; the messages that will call them (a
-calibration step) are not part of the protocol yet.
+Templates are acquired through :meth:`CameraDetectors.acquire_templates` (the service's
+``features/acquire_templates`` queryable, which the calibrate job calls at its first place);
+spot references through :meth:`CameraDetectors.set_spot_reference` (no message sets one
+yet: without it the spot is found by its scored candidates).
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ import numpy as np
 from protocol.messages import HeadState
 from services.features.handtip import HandTipDetector, HandTipParams, TipTemplate
 from services.features.handtip.template import TemplateError, load_templates, save_templates
-from services.features.spot import detect_light_spot
+from services.features.spot import SpotParams, detect_light_spot
 from services.features.types import PointResult
 
 log = logging.getLogger("vservo.features")
@@ -38,6 +39,21 @@ def _same_pose(a: HeadState | None, b: HeadState | None) -> bool:
     angles = (a.pan_rad - b.pan_rad, a.tilt_rad - b.tilt_rad, a.vergence_rad - b.vergence_rad)
     focal = np.subtract(a.focal_length_m, b.focal_length_m)
     return bool(np.abs(angles).max() < 1e-4 and np.abs(focal).max() < 1e-6)
+
+
+SPOT_AREA_FOCAL_M = 0.017
+"""The focal length :attr:`SpotParams.spot_area_px` is stated for."""
+
+
+def spot_params(head: HeadState | None, cam: int) -> SpotParams:
+    """The spot's size prior at this camera's zoom: its image area goes with the focal
+    length squared (Table 3's zoomed-out rows, 11.25 mm: 17 px instead of 40, which the
+    17 mm prior scored below the arm's highlights)."""
+    p = SpotParams()
+    if head is None or not head.focal_length_m[cam] > 0:
+        return p
+    scale = (float(head.focal_length_m[cam]) / SPOT_AREA_FOCAL_M) ** 2
+    return replace(p, spot_area_px=p.spot_area_px * scale)
 
 
 class CameraDetectors:
@@ -77,7 +93,7 @@ class CameraDetectors:
         use = ref[0] if ref is not None and _same_pose(ref[1], head) else None
         if use is not None and use.shape != img.shape:
             use = None
-        return detect_light_spot(img, use)
+        return detect_light_spot(img, use, spot_params(head, cam))
 
     # ------------------------------------------------------------------ set-up
 

@@ -57,7 +57,8 @@ def test_calibration_matches_the_true_cameras(cell: CellHandle, calibrated) -> N
         print(cam, {k: row[k] for k in ("reprojection_rms_px", "M_vs_true_projection_max_px",
                                         "M_vs_true_image_max_px",
                                         "centre_error_mm", "axis_angle_deg",
-                                        "axis_offset_at_centre_mm", "sharp_view_mm",
+                                        "axis_offset_at_centre_mm",
+                                        "axis_true_tip_offset_mm", "sharp_view_mm",
                                         "sharp_view_true_mm", "sharp_view_bounded")})
         assert row["reprojection_rms_px"] < 0.3, row
         # The DLT from 8 corners predicts, over the whole working space, where the hand tip
@@ -69,7 +70,11 @@ def test_calibration_matches_the_true_cameras(cell: CellHandle, calibrated) -> N
         assert abs(row["fx_px"][0] - row["fx_px"][1]) / row["fx_px"][1] < 0.02, row
         assert row["centre_error_mm"] < CENTRE_TOLERANCE_MM, row
         assert row["axis_angle_deg"] < 0.5, row
-        assert row["axis_offset_at_centre_mm"] < 1.0, row
+        # The arm sent onto the estimated axis near the centre has its true tip on the true
+        # axis; with an exact arm the two axes themselves agree there.
+        assert row["axis_true_tip_offset_mm"] < 1.0, row
+        if "kinematic" not in cell.realism:
+            assert row["axis_offset_at_centre_mm"] < 1.0, row
         # Both limits found inside the scan (the true ones are: README -130 .. +125 mm) and
         # where the thin lens puts a one-pixel blur circle.
         assert row["sharp_view_bounded"] == [True, True], row["sharp_view_bounded"]

@@ -28,6 +28,7 @@ pytestmark = pytest.mark.integration
 
 BAD_VALUES = [math.nan, math.inf, -math.inf, 2**64 - 1, -(2**63), "x" * 5000, None,
               [0.0] * 100_000, {"a": 1}, [1.0], b"\x00" * 10_000]
+BIG_VALUES = ["x" * 5000, [0.0] * 100_000, b"\x00" * 10_000]
 
 
 def targets(cell: CellHandle) -> list[tuple[str, type, bool]]:
@@ -36,6 +37,7 @@ def targets(cell: CellHandle) -> list[tuple[str, type, bool]]:
         (k.arm_command, m.ArmCommand, True), (k.head_command, m.HeadCommand, True),
         (k.stereo_capture, m.CaptureRequest, True), (k.overhead_capture, m.CaptureRequest, True),
         (k.features_measure, m.MeasureRequest, True), (k.controller_job, m.JobRequest, True),
+        (k.features_acquire_templates, m.AcquireTemplatesRequest, True),
         (k.health("arm_driver"), m.Ping, True),
         (k.arm_stop, m.ArmCommand, False), (k.arm_keepalive, m.Keepalive, False),
         (k.head_state, m.HeadStateMsg, False), (k.stereo_frames, m.StereoFrame, False),
@@ -114,11 +116,16 @@ def test_fuzz_every_key(cell: CellHandle) -> None:
                                     action=m.MoveRelative(dp_base_m=(0.0, 0.0, 0.0)))
     ex[m.Keepalive] = m.Keepalive(header=cell.bus.header(), command_id=1)
     encoded = {cls: encode(ex[cls]) for _, cls, _ in tgts}
-    # Warm up (first replies allocate caches), then take the memory baseline.
-    for key, _cls, query in tgts:
-        if query:
-            list(cell.bus.session.get(key, payload=b"\x00", timeout=3.0))
-    time.sleep(1.0)
+    # Warm up, then take the memory baseline: first replies allocate caches, and the
+    # router's buffers grow to their working size with the first big payloads (a router
+    # started just before: 44 -> 110 MB, then steady; README: 138.6 MB over a soak).
+    for key, cls, query in tgts:
+        for junk in (b"\x00", *(_mutate(encoded[cls], 0, v) for v in BIG_VALUES)):
+            if query:
+                list(cell.bus.session.get(key, payload=junk, timeout=3.0))
+            else:
+                cell.bus.session.put(key, junk)
+    time.sleep(1.5)
     before = rss_mb(cell)
     h0 = health(cell)
     sent = {"query": 0, "put": 0}

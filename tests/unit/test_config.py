@@ -23,7 +23,8 @@ FLAGS = {
                    "--max-command-age-s", "--box-margin-m"],
     "head_driver": ["--driver", "--driver-opt"],
     "image_server": ["--driver", "--driver-opt", "--fps", "--noise-sigma"],
-    "features": ["--no-stream", "--inject-delay-ms"],
+    "features": ["--no-stream", "--inject-delay-ms", "--finger-end-face-mm",
+                 "--view-elevation-deg", "--tip-templates"],
     "controller": ["--runs-dir", "--min-confidence", "--calibration"],
 }
 # The defaults the flags had before they were derived from the dataclasses.

@@ -106,6 +106,10 @@ def evaluate_calibration(cal: calib.Calibration, t: TruthState) -> dict[str, Any
             ta = true_axis(t, cam)
             row["axis_angle_deg"] = line_angle_deg(est_axis, ta)
             row["axis_offset_at_centre_mm"] = line_distance_at(est_axis, ta, centre) * 1e3
+            # The axis is found in the arm's own coordinates: what matters is where the arm,
+            # sent onto it near the centre, puts its true tip (kinematic error included).
+            tip = true_tips_base_m(est_axis.closest_point(centre))[0]
+            row["axis_true_tip_offset_mm"] = ta.distance_to_point(tip) * 1e3
             row["axis_cycles"] = cc.axis.cycles
         if cc.sharp_view is not None:
             sv = cc.sharp_view

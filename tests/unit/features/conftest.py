@@ -19,8 +19,9 @@ from tests.unit.features.rendered import (
 
 @pytest.fixture(scope="session")
 def cell() -> Iterator[Cell]:
-    """The default scene, anti-aliased (a sensor integrates over each pixel)."""
-    c = Cell(SceneConfig(render_samples=4))
+    """The idealised scene, anti-aliased (a sensor integrates over each pixel): the base
+    each test perturbs with the one condition it is about (the realistic cell: below)."""
+    c = Cell(SceneConfig.ideal(render_samples=4))
     yield c
     c.close()
 

@@ -172,7 +172,7 @@ def main() -> None:
     ap.add_argument("--realistic", action="store_true",
                     help="also the simulator's realistic cell (end faces, textures, ...)")
     args = ap.parse_args()
-    cell = Cell(SceneConfig(render_samples=4))
+    cell = Cell(SceneConfig.ideal(render_samples=4))
     conds = build(cell, args.quick)
     hands = cell.shots(CORNERS_AND_CENTRE)
     spots = spot_build(cell, args.quick, hands)
