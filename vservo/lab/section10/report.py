@@ -53,6 +53,18 @@ def _lm(r: dict[str, Any]) -> str:
     return txt if lm.get("ok") else f"{txt} (move refused)"
 
 
+def _noise_text(cfg: dict[str, Any]) -> str:
+    """The images' noise and the cell's realism, as the run's config states them."""
+    realism = cfg.get("realism")
+    if realism is None:  # a result written before the realistic cell
+        return f"image noise sigma {cfg['noise_sigma']:g} grey levels"
+    if "sensor" in realism:
+        noise = "sensor shot + read noise (1.5 grey levels at mid-grey)"
+    else:
+        noise = f"image noise sigma {cfg['noise_sigma']:g} grey levels"
+    return f"{noise}, realism: {', '.join(realism) if realism else 'off (idealised cell)'}"
+
+
 def markdown(res: dict[str, Any]) -> str:
     """The table with the paper's figures beside ours (both controllers), and notes."""
     name = res["experiment"]
@@ -62,7 +74,7 @@ def markdown(res: dict[str, Any]) -> str:
     lines = [f"# {res.get('title') or name}", ""]
     lines.append(
         f"{cfg['trials']} trials per row from seeded random start places (seed {cfg['seed']}),"
-        f" {cfg['camera']} cameras, image noise sigma {cfg['noise_sigma']:g} grey levels,"
+        f" {cfg['camera']} cameras, {_noise_text(cfg)},"
         f" {cfg.get('render_samples', 0)} samples per pixel,"
         f" {goal_sentence(res)}. Errors |true hand tip - goal| in mm,"
         " per coordinate (dX, dY, dZ): median / max over the trials; cycles median / max;"

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 from rich.console import Console
 
+from sim_robot.scene.realism import default_realism, realism_elements
 from vservo.lab.lab import Lab
 from vservo.lab.section10.config import (
     MIN_START_DISTANCE_M,
@@ -66,6 +67,9 @@ def run_rows(
             "oversteer_coupling": OVERSTEER_COUPLING,
             "start_draws_refused_for_view": plan.refused_starts,
             "goal_draws_refused_for_view": plan.refused_goals,
+            # The cells' realism: the cells launched here inherit this $VSERVO_REALISM (a
+            # caller's own cell, ``lab``, is the caller's to state).
+            "realism": list(realism_elements(default_realism())),
         },
         "geometry": {k: v.summary() for k, v in plan.views.items()},
         "goals_base_m": plan.goals.tolist(),
