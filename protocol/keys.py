@@ -92,6 +92,10 @@ class CellKeys:
     def features_acquire_templates(self) -> str:
         return self._k("features/acquire_templates")
 
+    @property
+    def features_spot_reference(self) -> str:
+        return self._k("features/spot_reference")
+
     # controller
     @property
     def servo_status(self) -> str:

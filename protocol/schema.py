@@ -34,6 +34,7 @@ QOS = {
     "camera/overhead/capture": "request: default QoS; reply carries the frame",
     "features/measure": "request: default QoS",
     "features/acquire_templates": "request: default QoS",
+    "features/spot_reference": "request: default QoS",
     "health/*": "state: DROP, express; query: default QoS",
 }
 
@@ -51,6 +52,7 @@ KEYS: list[tuple[str, str, str]] = [
     ("features", "pub/sub", "Features"),
     ("features_measure", "query", "MeasureRequest -> Features"),
     ("features_acquire_templates", "query", "AcquireTemplatesRequest -> AcquireTemplatesReply"),
+    ("features_spot_reference", "query", "SpotReferenceRequest -> SpotReferenceReply"),
     ("servo_status", "pub/sub", "ServoStatus"),
     ("controller_job", "query", "JobRequest -> JobReply"),
     ("calibration", "pub/sub", "Calibrated"),

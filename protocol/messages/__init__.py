@@ -51,6 +51,8 @@ from protocol.messages.features import (
     Features,
     MeasureRequest,
     PointFeature,
+    SpotReferenceReply,
+    SpotReferenceRequest,
 )
 from protocol.messages.head import HeadCommand, HeadState, HeadStateMsg
 from protocol.messages.health import ErrorReply, Health, Ping
@@ -80,6 +82,8 @@ ALL_MESSAGES: tuple[type[Message], ...] = (
     MeasureRequest,
     AcquireTemplatesRequest,
     AcquireTemplatesReply,
+    SpotReferenceRequest,
+    SpotReferenceReply,
     ServoStatus,
     Calibrated,
     JobRequest,
@@ -144,6 +148,8 @@ __all__ = [
     "SimControl",
     "SimJoints",
     "SimScene",
+    "SpotReferenceReply",
+    "SpotReferenceRequest",
     "Stamp",
     "StereoFrame",
     "Stop",

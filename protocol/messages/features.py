@@ -14,6 +14,7 @@ from protocol.messages.base import (
     NonNeg,
     Text,
 )
+from protocol.messages.head import HeadState
 
 
 class PointFeature(Message, kw_only=True):
@@ -80,3 +81,26 @@ class AcquireTemplatesReply(Message, kw_only=True):
     saved_path: Text = ""
     """Where the templates were saved (the service's ``--tip-templates``); empty: in memory
     only."""
+
+
+class SpotReferenceRequest(Message, kw_only=True):
+    """The light spot is OFF now: the features service takes the next frame of both
+    cameras captured after ``not_before_ns`` as the spot-off reference, valid at that
+    frame's head pose (the light spot is then what got brighter against it). ``clear``:
+    forget the reference instead (no frame is taken)."""
+
+    header: Header
+    not_before_ns: NonNeg = 0
+    clear: bool = False
+    timeout_s: Annotated[float, Meta(gt=0, le=60)] = 3.0
+
+
+class SpotReferenceReply(Message, kw_only=True):
+    """The answer to :class:`SpotReferenceRequest`. ``ok``: the reference was set (or
+    cleared); ``head`` is the pose it holds for (None when cleared, or when the frame had
+    no head state). ``header.stamp_ns`` is the capture instant of the frame used."""
+
+    header: Header
+    ok: bool
+    message: Text
+    head: HeadState | None = None

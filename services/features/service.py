@@ -9,6 +9,12 @@ A set-up step, ``acquire_templates``, takes each camera's finger-tip template fr
 frame captured the same way (the hand at rest, both finger tips in view) and uses it from
 then on instead of the drawn one; a refusal (tip not found, too close to the border)
 changes neither camera's template and says why.
+
+Another, ``spot_reference``, is told the light spot is off now: the next frame of both
+cameras becomes the spot-off reference at its head pose (the light spot is then found in
+what got brighter against it, :mod:`services.features.spot`), until cleared or replaced;
+a spot found against it off where it was first found is the moved arm
+(:mod:`services.features.spot_gate`).
 """
 
 from __future__ import annotations
@@ -33,12 +39,15 @@ from protocol.messages import (
     Image,
     MeasureRequest,
     PointFeature,
+    SpotReferenceReply,
+    SpotReferenceRequest,
     Stamp,
     StereoFrame,
 )
 from services.features.cameras import CameraDetectors
 from services.features.config import FeaturesConfig
 from services.features.handtip import TemplateError
+from services.features.spot_gate import SpotGate
 from services.features.types import PointResult
 from vservo.runtime import Service
 
@@ -58,6 +67,8 @@ class FeaturesService(Service):
         self.detectors = CameraDetectors(
             CameraDetectors.params_from(args), self.cfg.tip_templates
         )
+        # The spot found against the reference, so the arm moved since cannot replace it.
+        self.spot_gate = SpotGate()
         self.pool = ThreadPoolExecutor(max_workers=2, thread_name_prefix="camera")
         self._last_seq: int | None = None
         self._measuring = 0
@@ -73,6 +84,9 @@ class FeaturesService(Service):
         self.bus.serve(
             self.keys.features_acquire_templates, AcquireTemplatesRequest, self.on_acquire_templates
         )
+        self.bus.serve(
+            self.keys.features_spot_reference, SpotReferenceRequest, self.on_spot_reference
+        )
 
     def _camera(self, cam: int, image: Image, kinds: tuple[str, ...] | list[str],
                 head: HeadState | None = None) -> tuple[list[PointFeature], dict[str, float]]:
@@ -84,8 +98,13 @@ class FeaturesService(Service):
         for kind in kinds:
             if kind == "sharpness":
                 continue
-            r = (self.detectors.hand_tip(cam, img) if kind == "hand_tip"
-                 else self.detectors.light_spot(cam, img, head))
+            if kind == "hand_tip":
+                r = self.detectors.hand_tip(cam, img)
+            else:
+                found = self.detectors.light_spot(cam, img, head)
+                r = self.spot_gate.check(cam, head, found)
+                if found.found and not r.found:
+                    self.bus.count("light_spot_off_anchor")
             if kind == "hand_tip":
                 tip = r
             points.append(PointFeature(kind=kind, camera=cam, found=r.found, x_px=r.x_px,
@@ -214,4 +233,35 @@ class FeaturesService(Service):
             message=message[:4000],
             confidence=confidence,
             saved_path=(self.detectors.templates_path or "") if ok else "",
+        )
+
+    def on_spot_reference(self, req: SpotReferenceRequest) -> SpotReferenceReply:
+        """The light spot is off now: both cameras' next frame captured after
+        ``req.not_before_ns`` becomes the spot-off reference at that frame's head pose
+        (``req.clear``: the reference is forgotten, no frame taken)."""
+        if req.clear:
+            self.detectors.clear_spot_reference()
+            self.spot_gate.clear()
+            self.bus.count("spot_reference_cleared")
+            log.info("spot-off reference cleared")
+            return SpotReferenceReply(
+                header=self.bus.header(stage="features"), ok=True,
+                message="spot-off reference cleared: the light spot is found without one",
+            )  # fmt: skip
+        with self._on_request():
+            frame = self._capture(req.not_before_ns, req.timeout_s)
+            trace = [*frame.header.trace, Stamp(stage="features_rx", stamp_ns=time.time_ns())]
+            self.detectors.set_spot_reference(
+                (self._grey(frame.left), self._grey(frame.right)), frame.head
+            )
+            self.spot_gate.reset(frame.head)
+        self.bus.count("spot_reference_set")
+        message = f"spot-off reference set from the frame captured at {frame.header.stamp_ns} ns"
+        message += " (no head state: used for frames without one)" if frame.head is None else ""
+        log.info("%s", message)
+        return SpotReferenceReply(
+            header=self.bus.header(stamp_ns=frame.header.stamp_ns, trace=trace, stage="features"),
+            ok=True,
+            message=message,
+            head=frame.head,
         )

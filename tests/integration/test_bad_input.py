@@ -58,6 +58,7 @@ def queryables(cell: CellHandle) -> dict[str, m.Message]:
         k.overhead_capture: m.CaptureRequest(header=h()),
         k.features_measure: m.MeasureRequest(header=h()),
         k.features_acquire_templates: m.AcquireTemplatesRequest(header=h()),
+        k.features_spot_reference: m.SpotReferenceRequest(header=h()),
         k.controller_job: m.JobRequest(header=h(), job="tour"),
         **{k.health(s): m.Ping(header=h()) for s in SERVICES},
     }

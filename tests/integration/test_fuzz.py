@@ -38,6 +38,7 @@ def targets(cell: CellHandle) -> list[tuple[str, type, bool]]:
         (k.stereo_capture, m.CaptureRequest, True), (k.overhead_capture, m.CaptureRequest, True),
         (k.features_measure, m.MeasureRequest, True), (k.controller_job, m.JobRequest, True),
         (k.features_acquire_templates, m.AcquireTemplatesRequest, True),
+        (k.features_spot_reference, m.SpotReferenceRequest, True),
         (k.health("arm_driver"), m.Ping, True),
         (k.arm_stop, m.ArmCommand, False), (k.arm_keepalive, m.Keepalive, False),
         (k.head_state, m.HeadStateMsg, False), (k.stereo_frames, m.StereoFrame, False),

@@ -85,6 +85,8 @@ def examples() -> dict[type, m.Message]:
         m.AcquireTemplatesReply(
             header=hdr(), ok=True, message="acquired", confidence=[0.93, 0.91], saved_path="t.npz"
         ),
+        m.SpotReferenceRequest(header=hdr(), not_before_ns=5),
+        m.SpotReferenceReply(header=hdr(), ok=True, message="set", head=head()),
         m.ServoStatus(header=hdr(), task="tour", cycle=1, q=[1.0], q_star=[2.0]),
         m.Calibrated(
             header=hdr(),

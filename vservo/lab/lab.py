@@ -35,6 +35,17 @@ class Lab:
         self.run_dir = run_dir
 
     def light_spot(self, p_base_m: np.ndarray | None) -> None:
+        """Switch the light spot on at ``p_base_m`` (None: off) and wait until the world
+        shows it. Switching it on, the experimenter first makes sure it is off and has the
+        features service take a spot-off reference from a frame captured after that (the
+        scene as it is now, the spot apart), then switches it on; off leaves the reference
+        (the next on takes a new one)."""
+        if p_base_m is not None:
+            self._show(None)
+            self.client.spot_reference(not_before_ns=time.time_ns())
+        self._show(p_base_m)
+
+    def _show(self, p_base_m: np.ndarray | None) -> None:
         if p_base_m is None:
             self.scene.put(SimControl(header=self.bus.header(), hide_light_spot=True))
         else:

@@ -35,6 +35,8 @@ from protocol.messages import (
     MeasureRequest,
     MoveAbsolute,
     MoveRelative,
+    SpotReferenceReply,
+    SpotReferenceRequest,
     StereoFrame,
     Stop,
 )
@@ -209,6 +211,22 @@ class CellClient:
         )
         return self.bus.request(
             self.keys.features_acquire_templates, req, AcquireTemplatesReply,
+            timeout_s=timeout_s + 5.0, kind="state",
+        )  # fmt: skip
+
+    def spot_reference(self, not_before_ns: int = 0, clear: bool = False, timeout_s: float = 5.0
+                       ) -> SpotReferenceReply:  # fmt: skip
+        """Tell the features service the light spot is off now: it takes both cameras' next
+        frame captured after ``not_before_ns`` as the spot-off reference at that frame's
+        head pose (``clear``: forget it). No frame as :class:`protocol.bus.RemoteError`."""
+        req = SpotReferenceRequest(
+            header=self.bus.header(stage="spot_reference"),
+            not_before_ns=not_before_ns,
+            clear=clear,
+            timeout_s=timeout_s,
+        )
+        return self.bus.request(
+            self.keys.features_spot_reference, req, SpotReferenceReply,
             timeout_s=timeout_s + 5.0, kind="state",
         )  # fmt: skip
 

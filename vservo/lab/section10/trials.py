@@ -53,12 +53,14 @@ class Bench:
         self.spot_base_m: np.ndarray | None = None
         """Where this bench last put the light spot (None: hidden, or not put yet)."""
 
-    def show_goal(self, goal: np.ndarray | None) -> None:
+    def show_goal(self, goal: np.ndarray | None, fresh: bool = False) -> None:
         """Put the light spot at ``goal`` (None: hide it) and wait until the world shows it.
         A goal where this bench already put the spot costs nothing (one trial after another
-        onto the same goal); hiding always asks the world (the cell may have had a spot)."""
+        onto the same goal) unless ``fresh``: switched off and on again, so the spot-off
+        reference the lab takes shows the scene as it is now (the arm at a trial's start);
+        hiding always asks the world (the cell may have had a spot)."""
         shown = self.spot_base_m
-        if goal is not None and shown is not None and np.array_equal(goal, shown):
+        if not fresh and goal is not None and shown is not None and np.array_equal(goal, shown):
             return
         self.lb.light_spot(goal)
         self.spot_base_m = None if goal is None else np.array(goal, dtype=float)
@@ -120,9 +122,9 @@ class Bench:
         self, cal: str, start: np.ndarray, tag: str, goal: np.ndarray = GOAL_BASE_M
     ) -> dict[str, Any]:
         """The ultimate look-and-move baseline from ``start`` onto ``goal`` (the light spot
-        is put there): its error against truth."""
-        self.show_goal(goal)
+        is put there, the arm at the start): its error against truth."""
         self.move(start)
+        self.show_goal(goal, fresh=True)
         d = os.path.join(self.run_dir, "trials", tag)
         reply = self.lb.client.job("look_and_move", {"calibration": cal}, run_dir=d)
         path = os.path.join(d, "look_and_move.json")
@@ -152,11 +154,12 @@ class Bench:
         """One servo from ``start`` onto ``goal`` (the light spot is put there); its world
         error against ``goal`` at every cycle."""
         t0 = time.monotonic()
-        self.show_goal(goal)
         try:
             done0 = self.move(start)
         except CommandRejected as exc:
             return _failed_trial(start, f"start place refused: {exc}", t0, goal)
+        # The spot switched on with the arm at the start: its spot-off reference shows it.
+        self.show_goal(goal, fresh=True)
         d = os.path.join(self.run_dir, "trials", tag)
         reply = self.lb.client.job("servo_spot", spec.job_params(cal, variant), run_dir=d)
         path = os.path.join(d, "servo_spot.json")
