@@ -4,8 +4,8 @@ The reference is taken with the spot off and the arm where it was then; the spot
 that follow show the arm elsewhere as it servos, and the difference (spot-on minus
 spot-off, saturating) keeps whatever got brighter: the spot, and the arm's lit parts where
 it moved over a darker background. Measured on Table 3 row 5 (wide cameras, head panned
-10 / tilted 5 deg, 11.25 mm): the spot itself stays within 0.05 px of its true projection (lab), but the
-moved arm's blobs compete, the confidence falls from 0.6-0.7 to 0.28-0.5 and a blob of the
+10 / tilted 5 deg, 11.25 mm): the spot itself stays within 0.05 px of its true projection
+(measured in the lab), but the moved arm's blobs compete, the confidence falls from 0.6-0.7 to 0.28-0.5 and a blob of the
 arm could outscore the spot.
 
 The reference holds only at its head pose, where the spot (a fixed point) has one image
