@@ -5,8 +5,8 @@ that follow show the arm elsewhere as it servos, and the difference (spot-on min
 spot-off, saturating) keeps whatever got brighter: the spot, and the arm's lit parts where
 it moved over a darker background. Measured on Table 3 row 5 (wide cameras, head panned
 10 / tilted 5 deg, 11.25 mm): the spot itself stays within 0.05 px of its true projection
-(measured in the lab), but the moved arm's blobs compete, the confidence falls from 0.6-0.7 to 0.28-0.5 and a blob of the
-arm could outscore the spot.
+(measured in the lab), but the moved arm's blobs compete, the confidence falls from
+0.6-0.7 to 0.28-0.5 and a blob of the arm could outscore the spot.
 
 The reference holds only at its head pose, where the spot (a fixed point) has one image
 place. So the first spot found against a reference is its anchor, per camera: the frame
