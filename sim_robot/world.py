@@ -407,6 +407,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.time_scale < 0:
         log.error("--time-scale must be >= 0 (0 = as fast as possible), got %s", args.time_scale)
         return 2
+    if not (0 < args.publish_hz <= 1000 and 0 < args.rest_publish_hz <= 1000):
+        log.error("--publish-hz and --rest-publish-hz must be within (0, 1000], got %s and %s",
+                  args.publish_hz, args.rest_publish_hz)
+        return 2
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     signal.signal(signal.SIGTERM, lambda *_: stop.set())

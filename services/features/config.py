@@ -36,6 +36,13 @@ class FeaturesConfig:
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> FeaturesConfig:
+        # "not 0 <= x" also refuses NaN.
+        if not 0.0 <= args.finger_end_face_mm <= 10.0:
+            raise SystemExit("--finger-end-face-mm must be within [0, 10] (the finger's"
+                             f" thickness), got {args.finger_end_face_mm}")
+        if not 0.0 <= args.view_elevation_deg < 90.0:
+            raise SystemExit(f"--view-elevation-deg must be within [0, 90), got"
+                             f" {args.view_elevation_deg}")
         return config_from_args(cls, args)
 
 

@@ -116,6 +116,26 @@ def test_image_server_refuses_bad_rates() -> None:
         ImageConfig.from_args(build_parser().parse_args(["--fps", "500"]))
 
 
+@pytest.mark.parametrize(("flag", "value", "match"), [
+    ("--finger-end-face-mm", "-1", "--finger-end-face-mm must be within"),
+    ("--finger-end-face-mm", "nan", "--finger-end-face-mm must be within"),
+    ("--view-elevation-deg", "90", "--view-elevation-deg must be within"),
+])
+def test_features_refuses_bad_geometry(flag: str, value: str, match: str) -> None:
+    from services.features.config import FeaturesConfig, build_parser
+
+    with pytest.raises(SystemExit, match=match):
+        FeaturesConfig.from_args(build_parser().parse_args([flag, value]))
+    assert FeaturesConfig.from_args(build_parser().parse_args([])).finger_end_face_mm == 3.0
+
+
+def test_world_refuses_a_zero_publish_rate() -> None:
+    from sim_robot.world import main
+
+    assert main(["--rest-publish-hz", "0"]) == 2
+    assert main(["--publish-hz", "nan"]) == 2
+
+
 def test_controller_calibration_from_the_environment(monkeypatch: pytest.MonkeyPatch) -> None:
     from services.controller.config import ControllerConfig, build_parser
 
