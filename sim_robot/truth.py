@@ -28,6 +28,7 @@ where the rendered images show a point.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import mujoco
@@ -38,6 +39,18 @@ from vservo.vs import project as vs_project
 # MuJoCo camera frame (x right, y up, z backwards) -> OpenCV camera frame (x right, y down,
 # z forward).
 _MJ_TO_CV = np.diag([1.0, -1.0, -1.0])
+
+
+def lens_image_px(xy: np.ndarray, K: np.ndarray, dist_coeffs: Sequence[float]) -> np.ndarray:
+    """Pixels (N, 2) of normalised pinhole image points ``xy`` (N, 2) through a lens with
+    OpenCV's distortion model (``dist_coeffs`` k1, k2, p1, p2, k3) and intrinsics K (3, 3)."""
+    k1, k2, p1, p2, k3 = dist_coeffs
+    r2 = (xy * xy).sum(axis=1, keepdims=True)
+    radial = 1.0 + k1 * r2 + k2 * r2**2 + k3 * r2**3
+    x, y = xy[:, :1], xy[:, 1:]
+    xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
+    yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+    return np.hstack([K[0, 0] * xd + K[0, 1] * yd + K[0, 2], K[1, 1] * yd + K[1, 2]])
 
 
 @dataclass(frozen=True)
@@ -68,16 +81,8 @@ class CameraTruth:
         """Where the images show base-frame points (N, 3): P, then the lens distortion;
         (N, 2) pixels (equal to ``project(P, X)`` without distortion)."""
         X = np.atleast_2d(np.asarray(X, dtype=float))
-        k1, k2, p1, p2, k3 = self.dist_coeffs
         x_cam = X @ self.R_cam_base.T + self.t
-        xy = x_cam[:, :2] / x_cam[:, 2:3]
-        r2 = (xy * xy).sum(axis=1, keepdims=True)
-        radial = 1.0 + k1 * r2 + k2 * r2**2 + k3 * r2**3
-        x, y = xy[:, :1], xy[:, 1:]
-        xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
-        yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
-        K = self.K
-        return np.hstack([K[0, 0] * xd + K[0, 1] * yd + K[0, 2], K[1, 1] * yd + K[1, 2]])
+        return lens_image_px(x_cam[:, :2] / x_cam[:, 2:3], self.K, self.dist_coeffs)
 
     def depth(self, X: np.ndarray) -> np.ndarray:
         """Z-depth (distance along the optical axis) of base-frame points (N, 3) -> (N,)."""

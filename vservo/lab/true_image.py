@@ -22,17 +22,13 @@ def true_image_px(cam: TruthCamera, points_base_m: Any) -> np.ndarray:
     """Pixels (N, 2) at which the true camera ``cam`` sees ``points_base_m`` (N, 3) [m]:
     its pinhole projection, then its lens distortion (OpenCV's model, dist_coeffs
     k1, k2, p1, p2, k3)."""
+    from sim_robot.truth import lens_image_px
+
     P = np.array(cam.P, dtype=float).reshape(3, 4)
     K = np.array(cam.K, dtype=float).reshape(3, 3)
     pts = np.atleast_2d(np.asarray(points_base_m, dtype=float))
     x_cam = np.linalg.solve(K, P @ np.c_[pts, np.ones(len(pts))].T)  # (3, N): K^-1 P X
-    x, y = x_cam[:2] / x_cam[2]
-    k1, k2, p1, p2, k3 = cam.dist_coeffs
-    r2 = x * x + y * y
-    radial = 1 + k1 * r2 + k2 * r2**2 + k3 * r2**3
-    xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
-    yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
-    return np.c_[K[0, 0] * xd + K[0, 1] * yd + K[0, 2], K[1, 1] * yd + K[1, 2]]
+    return lens_image_px((x_cam[:2] / x_cam[2]).T, K, cam.dist_coeffs)
 
 
 def true_tips_base_m(places_base_m: Any, cfg: Any = None) -> np.ndarray:
