@@ -14,16 +14,20 @@ predate the motion's end. A zero relative move answers with the settled state an
 
 from __future__ import annotations
 
+import logging
 import time
 
 import numpy as np
 
+from protocol.bus import RemoteError, RequestTimeout
 from protocol.messages import Features
 from vservo.cell.latency import stage_times_ms
 from vservo.errors import ServoError
 from vservo.runtime.client import CellClient
 
 __all__ = ["ArmStepper"]
+
+log = logging.getLogger("vservo.controller")
 
 
 class ArmStepper:
@@ -47,6 +51,8 @@ class ArmStepper:
         else:
             self.p_base_m = np.array(client.arm_state().p_tip_base_m)
         self._measure: dict[str, float] = {}
+        self.retries = 0
+        """Measurements asked for again after a timeout or an unavailable camera."""
         self.cycles: list[dict[str, float]] = []
         """One dict of stamps (ns) per motion: the preceding measurement's and the move's."""
 
@@ -68,7 +74,14 @@ class ArmStepper:
 
     def measure(self, kinds: tuple[str, ...] = ("hand_tip",)) -> Features:
         # Measure only on a frame captured after the last motion was done.
-        f = self.client.measure(not_before_ns=self.done_ns, kinds=kinds)
+        try:
+            f = self.client.measure(not_before_ns=self.done_ns, kinds=kinds)
+        except (RemoteError, RequestTimeout) as exc:
+            # One frame that did not come in time (a loaded host, a render slower than the
+            # capture's timeout) is not a dead camera: ask once more before giving up.
+            self.retries += 1
+            log.warning("%s: measurement failed (%s); asking once more", self.task, exc)
+            f = self.client.measure(not_before_ns=self.done_ns, kinds=kinds)
         now = float(time.time_ns())
         if f.capture_ns < self.done_ns:
             raise ServoError("frame captured before the motion was done")

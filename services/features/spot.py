@@ -77,17 +77,24 @@ def detect_light_spot(
         return PointResult(
             False, reason=f"reference {reference.shape} does not match the image {img.shape}"
         )
+    h, w = img.shape
+    n = p.opening_px // 2 | 1
+    k = cv2.getStructuringElement(cv2.MORPH_RECT, (n, n))
     if reference is not None:
-        signal = cv2.subtract(img, reference)  # saturating: only what got brighter
+        diff = cv2.subtract(img, reference)  # saturating: only what got brighter
+        # What got brighter over a large area is the background where the arm was when
+        # the reference was taken (the arm has moved away since): an opening wider than
+        # the spot keeps those areas and drops the spot, so the spot stays a small blob
+        # on top of them rather than merging into one (at half resolution, as below).
+        half = cv2.resize(diff, (w // 2, h // 2), interpolation=cv2.INTER_AREA)
+        bg = cv2.morphologyEx(half, cv2.MORPH_OPEN, k)
+        signal = cv2.subtract(diff, cv2.resize(bg, (w, h), interpolation=cv2.INTER_LINEAR))
         how = "spot-on minus spot-off"
     else:
         # Local background: a closing fills dark things (the fingers, which the spot sits
         # between at the end of a servo), then an opening removes small bright ones.
         # Half resolution is plenty for a background (and four times cheaper).
-        h, w = img.shape
         half = cv2.resize(img, (w // 2, h // 2), interpolation=cv2.INTER_AREA)
-        n = p.opening_px // 2 | 1
-        k = cv2.getStructuringElement(cv2.MORPH_RECT, (n, n))
         bg = cv2.morphologyEx(cv2.morphologyEx(half, cv2.MORPH_CLOSE, k), cv2.MORPH_OPEN, k)
         signal = cv2.subtract(img, cv2.resize(bg, (w, h), interpolation=cv2.INTER_LINEAR))
         how = "bright compact blob"
@@ -105,8 +112,9 @@ def detect_light_spot(
     sized = np.flatnonzero((area >= p.min_area_px) & (area <= p.max_area_px) & compact)
     sized = sized[sized > 0]
     if sized.size == 0:
-        return PointResult(False, reason=f"no {how} of a light spot's size "
-                           f"({p.min_area_px}..{p.max_area_px} px)")
+        return PointResult(
+            False, reason=f"no {how} of a light spot's size ({p.min_area_px}..{p.max_area_px} px)"
+        )
     # The brightest few (a textured table gives many faint ones) are scored.
     peaks = np.array([_peak(signal, stats[i]) for i in sized])
     cands: list[_Candidate] = []

@@ -129,12 +129,17 @@ def run_servo(
                 f"non-finite {which} at cycle {cycle}: Q = {q}, Q* = {q_star}",
             )
         err = float(np.linalg.norm(q_star - q))
-        last_err = err
-        if err0 is None:
+        predicted = bool(meas.predicted)
+        if not predicted:
+            last_err = err
+        if err0 is None and not predicted:
             err0 = err
 
         note = ""
-        if task.broyden is not None and J_est is not None and prev is not None:
+        if predicted:
+            # Nothing was measured: the secant to the next measurement spans both motions.
+            note = "Q predicted" if task.broyden is None else "Q predicted; broyden waits"
+        elif task.broyden is not None and J_est is not None and prev is not None:
             if state.shape == prev[0].shape == (task.dim_c,):
                 J_est, note = broyden_update(
                     task.broyden, J_est, cond0, state - prev[0], q - prev[1]
@@ -155,8 +160,9 @@ def run_servo(
             stamps=dict(meas.stamps),
             confidence=meas.confidence,
             jacobian_note=note,
+            predicted=predicted,
         )
-        if not err > task.eta:
+        if not err > task.eta and not predicted:
             emit(base)
             return finish(
                 ServoOutcome.CONVERGED,
@@ -171,7 +177,12 @@ def run_servo(
                 f"max_cycles = {task.max_cycles} reached without convergence: "
                 f"||Q*-Q|| = {err:.4g} > eta = {task.eta:g}",
             )
-        elif task.divergence_ratio is not None and err > task.divergence_ratio * err0:
+        elif (
+            task.divergence_ratio is not None
+            and err0 is not None
+            and not predicted
+            and err > task.divergence_ratio * err0
+        ):
             terminal = (
                 ServoOutcome.DIVERGED,
                 f"diverging at cycle {cycle}: ||Q*-Q|| = {err:.4g} exceeds "
@@ -180,7 +191,7 @@ def run_servo(
             )
         if terminal is not None:
             emit(base)
-            if stop_when is not None and stop_when(base):
+            if stop_when is not None and not predicted and stop_when(base):
                 return finish(ServoOutcome.STOPPED, f"stop_when held at cycle {cycle}")
             return finish(*terminal)
 
@@ -214,13 +225,14 @@ def run_servo(
             return finish(ServoOutcome.NON_FINITE, f"non-finite control C = {control} at {cycle}")
 
         rec = replace(base, control=control, gain=gain, applied=True)
-        if stop_when is not None and stop_when(rec):
+        if stop_when is not None and not predicted and stop_when(rec):
             emit(replace(rec, applied=False))
             return finish(ServoOutcome.STOPPED, f"stop_when held at cycle {cycle}")
         emit(rec)
 
         # --- f_ts / the real motion
-        prev = (state, q)
+        if not predicted:
+            prev = (state, q)
         try:
             new_state = task.transition(state, control) if actuate is None else actuate(control)
             new_vec = as_vector(new_state)

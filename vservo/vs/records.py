@@ -34,12 +34,16 @@ class Measurement:
         q_star: (m,) desired measurement Q*; None uses ``ServoTask.q_star``.
         stamps: named times (e.g. image capture, detection) copied into the cycle record.
         confidence: detector confidence, recorded only.
+        predicted: Q is not a measurement but a prediction (the frame did not show the
+            point, :class:`~vservo.vs.tracking.PointTrack`): the loop controls on it, but
+            neither converges, stops, judges divergence nor updates a Jacobian estimate on it.
     """
 
     q: npt.ArrayLike
     q_star: npt.ArrayLike | None = None
     stamps: Mapping[str, float] = field(default_factory=dict)
     confidence: float | None = None
+    predicted: bool = False
 
 
 #: f_ms of eq. (3) as the loop calls it: cycle index -> Measurement.
@@ -61,6 +65,7 @@ class CycleRecord:
         stamps: the measurement's stamps.
         confidence: the measurement's confidence.
         jacobian_note: what the Jacobian estimate did this cycle (Broyden), else "".
+        predicted: Q was predicted, not measured (see :class:`Measurement`).
     """
 
     cycle: int
@@ -74,6 +79,7 @@ class CycleRecord:
     stamps: Mapping[str, float] = field(default_factory=dict)
     confidence: float | None = None
     jacobian_note: str = ""
+    predicted: bool = False
 
 
 class ServoOutcome(StrEnum):

@@ -15,7 +15,6 @@ from typing import Any
 import numpy as np
 
 from services.controller.jobs.context import JobContext
-from services.controller.jobs.detections import stereo_spot_px, stereo_tip_px
 from services.controller.jobs.options import servo_options
 from services.controller.jobs.params import (
     Params,
@@ -24,12 +23,12 @@ from services.controller.jobs.params import (
     int_param,
     str_param,
 )
+from services.controller.jobs.stereo_sensor import StereoSensor, sensor_limits
 from services.controller.stepper import ArmStepper
 from vservo import calib
 from vservo.errors import ServoError
 from vservo.vs import (
     CycleRecord,
-    Measurement,
     ServoOutcome,
     ServoResult,
     run_servo,
@@ -56,6 +55,7 @@ def cycles_json(res: ServoResult) -> list[dict[str, Any]]:
             "stamps": dict(c.stamps),
             "confidence": c.confidence,
             "jacobian_note": c.jacobian_note,
+            "predicted": c.predicted,
         }
         for c in res.cycles
     ]
@@ -75,6 +75,13 @@ def job_servo_spot(ctx: JobContext, params: Params) -> tuple[str, Params]:
     world: its only stop criteria are image ones; an experiment judges the cycles from
     their stamps. Every cycle's arm-reported hand tip, Q, Q*, control, gain and stamps go
     to ``servo_spot.json``, also when the servo fails (then the job answers with the cause).
+
+    Frames that do not show what the servo needs do not end it
+    (:mod:`~services.controller.jobs.stereo_sensor`): a goal hidden at the start makes the
+    hand step out of its way (``escapes``), a hidden goal later keeps the last one seen, a
+    hand tip not found, not one 3D point (``max_residual_px``) or off its prediction
+    (``jump_px``) is looked at again and then predicted, up to ``max_lost`` cycles in a row
+    and ``max_lost_total`` in the run.
     """
     path = str_param(params, "calibration", ctx.calibration_path or calib.DEFAULT_PATH)
     cal = calib.load(path)
@@ -84,7 +91,7 @@ def job_servo_spot(ctx: JobContext, params: Params) -> tuple[str, Params]:
     fixed = int_param(params, "fixed_cycles", 0, 0, 500)
     eta_m = float_param(params, "eta_mm", 0.0, 0.0, 100.0) * 1e-3
     stall = float_param(params, "stall_ratio", 0.0, 0.0, 1.0)
-    goal_each_cycle = bool_param(params, "goal_each_cycle", False)
+    goal_each_cycle = bool_param(params, "goal_each_cycle", True)
     broyden, adaptive = servo_options(params, s)
     if fixed:
         eta, eta_m, max_cycles = 0.0, 0.0, fixed
@@ -95,9 +102,10 @@ def job_servo_spot(ctx: JobContext, params: Params) -> tuple[str, Params]:
             "the head moved since calibration (%s): servoing on stale matrices", "; ".join(moved)
         )
     arm = ArmStepper(ctx.client, "servo_spot", settle=True)
-    kinds = ("hand_tip", "light_spot") if goal_each_cycle else ("hand_tip",)
-    f0 = arm.measure(("hand_tip", "light_spot"))
-    q_star = stereo_spot_px(f0)
+    sensor = StereoSensor(
+        arm, (cal.M1, cal.M2), sensor_limits(params, ctx.min_confidence), goal_each_cycle
+    )
+    q_star = sensor.find_goal()
     task = stereo_point_task(
         cal.M1,
         cal.M2,
@@ -111,30 +119,6 @@ def job_servo_spot(ctx: JobContext, params: Params) -> tuple[str, Params]:
         adaptive_gain=adaptive,
     )
 
-    goal_now = q_star
-    goal_missed = 0
-
-    def measure(cycle: int) -> Measurement:
-        nonlocal goal_now, goal_missed
-        f = f0 if cycle == 0 else arm.measure(kinds)
-        q = stereo_tip_px(f, ctx.min_confidence)
-        conf = min((p.confidence for p in f.points if p.kind == "hand_tip"), default=float("nan"))
-        if goal_each_cycle and cycle > 0:
-            # Q* from the same frame as Q (Section 8: both in every stereo image): a spot
-            # partly hidden by the arm at the start then misleads one cycle, not the run.
-            # A spot not seen in this frame keeps the last one seen.
-            try:
-                goal_now = stereo_spot_px(f)
-            except ServoError as exc:
-                goal_missed += 1
-                log.info("cycle %d: %s; keeping the last goal measurement", cycle, exc)
-        return Measurement(
-            q=q,
-            q_star=goal_now,
-            stamps={"capture_ns": float(f.capture_ns), "done_ns": float(arm.done_ns)},
-            confidence=conf,
-        )
-
     def actuate(c: np.ndarray) -> np.ndarray:
         return arm.move_to(arm.p_base_m + c)
 
@@ -147,6 +131,8 @@ def job_servo_spot(ctx: JobContext, params: Params) -> tuple[str, Params]:
         # alone a tight eta would never be met. A stale Jacobian can understate the depth
         # left, though (1 mm of depth is ~0.2 px of disparity), so with ``stall_ratio`` the
         # servo also waits until the image error has stopped falling: at the noise floor.
+        if rec.predicted:
+            return False
         errors.append(rec.error_norm)
         if not (eta_m > 0.0 and rec.applied):
             return False
@@ -156,12 +142,13 @@ def job_servo_spot(ctx: JobContext, params: Params) -> tuple[str, Params]:
 
     res = run_servo(
         task,
-        measure,
+        sensor.measure,
         actuate,
         arm.p_base_m,
         on_cycle=lambda r: ctx.publish_cycle("servo_spot", r, arm.p_base_m),
         stop_when=near_enough,
     )
+    sensed = sensor.summary()
     ok = res.ok or (bool(fixed) and res.status is ServoOutcome.MAX_CYCLES)
     out = ctx.write_json(
         "servo_spot.json",
@@ -173,9 +160,8 @@ def job_servo_spot(ctx: JobContext, params: Params) -> tuple[str, Params]:
             "final_p_tip_base_m": arm.p_base_m.tolist(),
             "final_done_ns": arm.done_ns,
             "q_star": q_star.tolist(),
-            "q_star_capture_ns": f0.capture_ns,
             "goal_each_cycle": goal_each_cycle,
-            "goal_missed_cycles": goal_missed,
+            **sensed,
             "final_error_px": res.final_error,
             "head_moved": moved,
             "s": s,

@@ -148,3 +148,32 @@ def test_actuation_failure_ends() -> None:
     res = run_servo(stereo_point_task(*stereo()), hand.measure, actuate, hand.P)
     assert res.status is ServoOutcome.ACTUATION_FAILED
     assert "arm driver did not answer" in res.reason and res.n_actuations == 0
+
+
+def test_a_predicted_q_drives_but_never_converges_stops_or_updates_broyden() -> None:
+    """A cycle whose Q is a prediction (the frame did not show the hand) is controlled on,
+    but Q* = Q there must not count as convergence, nor feed the stop rule or Broyden."""
+    from vservo.vs.broyden import BroydenConfig
+
+    hand = Hand(start_at(np.array([0.5, 0.5, 0.5])), stereo(), CENTRE)
+    stops: list[int] = []
+
+    def measure(cycle: int) -> Measurement:
+        m = hand.measure(cycle)
+        if cycle in (1, 2):
+            # A prediction that happens to say "at the goal": the loop must not stop on it.
+            return Measurement(q=m.q_star, q_star=m.q_star, predicted=True)
+        return m
+
+    def stop(rec: CycleRecord) -> bool:
+        stops.append(rec.cycle)
+        return False
+
+    task = stereo_point_task(*stereo(), s=0.5, eta=1e-5, max_cycles=60, broyden=BroydenConfig())
+    res = run_servo(task, measure, hand.actuate, hand.P, stop_when=stop)
+    assert res.converged and np.linalg.norm(res.final_state - CENTRE) < 1e-6
+    assert [c.predicted for c in res.cycles[:4]] == [False, True, True, False]
+    assert 1 not in stops and 2 not in stops and 3 in stops
+    assert all("broyden waits" in c.jacobian_note for c in res.cycles[1:3])
+    # Q = Q* predicted: zero control, the hand stays for those two cycles.
+    np.testing.assert_allclose(res.cycles[1].control, 0.0, atol=1e-12)

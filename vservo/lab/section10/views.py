@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from vservo.cell import WORKING_SPACE
+from vservo.lab.detection import FOCUS_M
 from vservo.lab.section10.config import (
     GOAL_BASE_M,
     MIN_START_DISTANCE_M,
@@ -30,6 +31,7 @@ __all__ = [
     "check_views",
     "goal_in_view",
     "hand_points",
+    "path_problem",
     "pick_camera",
     "preflight",
     "start_places",
@@ -55,6 +57,25 @@ class ViewGeometry:
     """Largest angle of the working space's corners (hand included) from either axis."""
     workspace_in_view: bool
     P: list[np.ndarray] = field(repr=False, default_factory=list)
+    focal_m: float = 0.017
+    pixel_pitch_m: float = 0.0
+    f_number: float = 1.4
+    focus_m: float = FOCUS_M[0]
+    """The head's focus distance (the cell's at start: a disturbance leaves it)."""
+
+    def blur_sigma_px(self, p: np.ndarray) -> float:
+        """The larger defocus blur (Gaussian sigma, px) of a point ``p`` (3,) in either
+        image: the thin-lens model the camera simulation renders with."""
+        from sim_robot.render.defocus import blur_sigma_px
+
+        out = 0.0
+        for P in self.P:
+            depth = float(P[2] @ np.append(np.asarray(p, dtype=float), 1.0))
+            sigma = blur_sigma_px(
+                np.array(depth), self.focus_m, self.focal_m, self.pixel_pitch_m, self.f_number
+            )
+            out = max(out, float(sigma))
+        return out
 
     def hand_margin_px(self, p: np.ndarray) -> float:
         """Smallest distance (px) of the fingers at ``p`` inside either image (< 0: outside)."""
@@ -140,6 +161,9 @@ def view_geometry(camera: str, d: Disturbance, goal: np.ndarray = GOAL_BASE_M) -
         )
     dist = float(np.linalg.norm(goal - ph.data.cam_xpos[ph.model.camera(N.CAM_LEFT).id]))
     return ViewGeometry(
+        focal_m=d.focal_m,
+        pixel_pitch_m=spec.pixel_pitch_m,
+        f_number=cfg.f_number,
         camera=camera,
         disturbance=d,
         width_px=spec.width_px,
@@ -215,12 +239,50 @@ def pick_camera(rows: Sequence[Row], camera: str, goal: np.ndarray = GOAL_BASE_M
     return "standard"
 
 
+MAX_BLUR_SIGMA_PX = 2.5
+"""Defocus (Gaussian sigma, px) beyond which the hand-tip detector's edges are not
+trusted: the field of sharp view at this zoom ends there."""
+PATH_POINTS = 21
+
+
+def path_problem(views: Sequence[ViewGeometry], start: np.ndarray, goal: np.ndarray) -> str | None:
+    """What will fail on the straight way from ``start`` to ``goal`` (3,), or None: the
+    fingers nearer the border of either image than :data:`VIEW_MARGIN_PX`, or the hand
+    blurred beyond :data:`MAX_BLUR_SIGMA_PX` (outside the field of sharp view at the
+    zoom), at any of :data:`PATH_POINTS` points of it, under any of ``views``."""
+    a, b = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
+    for t in np.linspace(0.0, 1.0, PATH_POINTS):
+        p = a + t * (b - a)
+        where = (
+            f"{t * 100:.0f} % of the way from the start to the goal, at "
+            + ", ".join(f"{v:.3f}" for v in p)
+            + " m"
+        )
+        for v in views:
+            m = v.hand_margin_px(p)
+            if m < VIEW_MARGIN_PX:
+                return (
+                    f"the fingers come {m:.0f} px from the image border (at least "
+                    f"{VIEW_MARGIN_PX:g} px needed) {where}, with {v.disturbance.label()}"
+                )
+            blur = v.blur_sigma_px(p)
+            if blur > MAX_BLUR_SIGMA_PX:
+                return (
+                    f"the hand is blurred by {blur:.1f} px (sigma; at most "
+                    f"{MAX_BLUR_SIGMA_PX:g} px: outside the field of sharp view at focal "
+                    f"{v.focal_m * 1e3:.1f} mm, focus {v.focus_m:.2f} m) {where}, with "
+                    f"{v.disturbance.label()}"
+                )
+    return None
+
+
 def start_places(
     n: int, seed: int, views: Sequence[ViewGeometry], goal: np.ndarray = GOAL_BASE_M
 ) -> tuple[np.ndarray, int]:
     """``n`` seeded random places in the working space, each at least
-    :data:`MIN_START_DISTANCE_M` from its trial's goal and with the fingers in view of both
-    cameras under every disturbance; returns them and how many draws were refused for view.
+    :data:`MIN_START_DISTANCE_M` from its trial's goal, with the fingers in view of both
+    cameras and in the field of sharp view under every disturbance all the way to the goal
+    (:func:`path_problem`); returns them and how many draws were refused for that.
 
     ``goal`` is one goal (3,) for every trial or one per trial (n, 3); with one goal the
     places are those of every earlier run with the same seed.
@@ -233,7 +295,7 @@ def start_places(
         p = rng.uniform(WORKING_SPACE.lo, WORKING_SPACE.hi)
         if np.linalg.norm(p - goals[len(out)]) < MIN_START_DISTANCE_M:
             continue
-        if any(v.hand_margin_px(p) < VIEW_MARGIN_PX for v in views):
+        if path_problem(views, p, goals[len(out)]) is not None:
             refused += 1
             continue
         out.append(p)
