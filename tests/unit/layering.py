@@ -19,7 +19,7 @@ PACKAGES = ("protocol", "vservo", "services", "sim_robot")
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("protocol", ("protocol",)),
     ("errors", ("vservo", "vservo.errors")),
-    ("vs", ("vservo.vs",)),
+    ("vs", ("vservo.vs", "vservo.vision")),
     ("cell", ("vservo.cell",)),
     ("calib", ("vservo.calib",)),
     ("runtime", ("vservo.runtime",)),
