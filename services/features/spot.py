@@ -69,7 +69,15 @@ def detect_light_spot(
     img: np.ndarray, reference: np.ndarray | None = None, params: SpotParams | None = None
 ) -> PointResult:
     """The light spot in the (H, W) uint8 ``img``; ``reference`` = the same view with the
-    spot off (H, W) uint8, or None."""
+    spot off (H, W) uint8, or None.
+
+    With a reference, the spot is what got brighter. Where the arm stood in front of the
+    spot when the reference was taken and has moved away since, what got brighter is the
+    spot merged with the background the arm uncovered (an elongated blob, refused on
+    shape); then the spot is looked for as a bright compact blob in the image alone, and
+    taken only if the reference does not show it there (at least ``min_contrast`` darker):
+    a highlight, in both frames, still cannot pass.
+    """
     p = params or SpotParams()
     if img.ndim != 2 or img.dtype != np.uint8:
         return PointResult(False, reason=f"need a (H, W) uint8 image, got {img.shape} {img.dtype}")
@@ -77,6 +85,26 @@ def detect_light_spot(
         return PointResult(
             False, reason=f"reference {reference.shape} does not match the image {img.shape}"
         )
+    found = _detect(img, reference, p)
+    if found.found or reference is None:
+        return found
+    alone = _detect(img, None, p)
+    if not alone.found:
+        return found
+    x, y = round(alone.x_px), round(alone.y_px)
+    h, w = img.shape
+    win = (slice(max(y - 1, 0), min(y + 2, h)), slice(max(x - 1, 0), min(x + 2, w)))
+    gain = float(np.median(img[win].astype(np.int16) - reference[win].astype(np.int16)))
+    if gain < p.min_contrast:
+        return found
+    return PointResult(
+        True, alone.x_px, alone.y_px, alone.confidence,
+        f"{alone.reason}; {gain:.0f} grey levels brighter than in the spot-off reference (the"
+        f" difference alone failed: {found.reason})",
+    )  # fmt: skip
+
+
+def _detect(img: np.ndarray, reference: np.ndarray | None, p: SpotParams) -> PointResult:
     h, w = img.shape
     n = p.opening_px // 2 | 1
     k = cv2.getStructuringElement(cv2.MORPH_RECT, (n, n))

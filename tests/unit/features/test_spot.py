@@ -95,3 +95,23 @@ def test_realistic_cell(realistic_spot_pairs: Pairs) -> None:
         for ref, tol in ((None, 0.25), (off.img, 0.08)):
             r = detect_light_spot(on.img, ref)
             assert r.found and _err(r, on) < tol, r
+
+
+def test_a_spot_the_reference_shows_hidden_by_a_finger_is_found_once_uncovered(
+    spot_pairs: Pairs,
+) -> None:
+    """The reference taken with a finger in front of the spot (issue 10: the arm hid the
+    goal at a trial's start, then stepped out of its way): the difference merges the spot
+    with the uncovered strip; the spot is still found, where it is, and a highlight that
+    both frames show still is not."""
+    for on, off in spot_pairs:
+        assert on.spot_px is not None
+        x, y = (int(v) for v in on.spot_px)
+        ref = off.img.copy()
+        ref[y - 60 : y + 5, x - 9 : x + 5] = 25  # a dark finger over the spot's place
+        plain = detect_light_spot(on.img, None)
+        r = detect_light_spot(on.img, ref)
+        assert r.found and "brighter than in the spot-off reference" in r.reason, r
+        assert _err(r, on) < 0.06 and r.x_px == plain.x_px, r
+        # The same picture with the spot in the reference too (a highlight): refused.
+        assert not detect_light_spot(on.img, np.maximum(ref, on.img)).found
