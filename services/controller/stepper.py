@@ -29,6 +29,9 @@ __all__ = ["ArmStepper"]
 
 log = logging.getLogger("vservo.controller")
 
+RETRY_TIMEOUT_S = 10.0
+"""The second look's patience (the first uses the client's default, 3 s)."""
+
 
 class ArmStepper:
     """Moves and measures for one servo task; ``p_base_m`` (3,) is the hand tip's place.
@@ -78,10 +81,13 @@ class ArmStepper:
             f = self.client.measure(not_before_ns=self.done_ns, kinds=kinds)
         except (RemoteError, RequestTimeout) as exc:
             # One frame that did not come in time (a loaded host, a render slower than the
-            # capture's timeout) is not a dead camera: ask once more before giving up.
+            # capture's timeout) is not a dead camera: ask once more, with more patience,
+            # before giving up.
             self.retries += 1
             log.warning("%s: measurement failed (%s); asking once more", self.task, exc)
-            f = self.client.measure(not_before_ns=self.done_ns, kinds=kinds)
+            f = self.client.measure(
+                not_before_ns=self.done_ns, kinds=kinds, timeout_s=RETRY_TIMEOUT_S
+            )
         now = float(time.time_ns())
         if f.capture_ns < self.done_ns:
             raise ServoError("frame captured before the motion was done")
