@@ -120,7 +120,9 @@ def _run_on(
     from sim_robot.scene import camera_profile
 
     spec = camera_profile(camera)
-    frame = lb.client.capture()
+    # The first frame of a fresh cell (shaders, buffers, a wide render on a loaded host)
+    # can take several seconds: be patient once.
+    frame = lb.client.capture(timeout_s=20.0)
     if (frame.left.width, frame.left.height) != (spec.width_px, spec.height_px):
         raise Section10Error(
             f"the cell's cameras give {frame.left.width} x {frame.left.height} images, the "
