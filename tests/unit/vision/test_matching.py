@@ -1,0 +1,113 @@
+"""The nearest hole for a peg, its margin and the refusal, on masks of the cell's shapes."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from vservo.errors import VservoError
+from vservo.vision import (
+    SIZE_WEIGHT,
+    NoMatchError,
+    VisionError,
+    ar_descriptor,
+    hu_distance,
+    hu_features,
+    nearest_hole,
+    render_mask,
+    sized_features,
+)
+from vservo.vision.errors import VisionError as VisionErrorRoot
+
+HOLES = {  # the board's holes as outlines of the shape set, at a stereo view's ~1.1 mm/px
+    "hole_circle_large": ("circle", 45.0 / 1.1),
+    "hole_circle_small": ("circle", 37.0 / 1.1),
+    "hole_square": ("square", 38.0 * 2 / math.sqrt(math.pi) / 1.1),
+    "hole_rectangle": ("hole_rectangle", 2 * math.sqrt(33 * 48 / math.pi) / 1.1),
+    "hole_triangle": ("triangle", 2 * math.sqrt(50.0**2 * math.sqrt(3) / 4 / math.pi) / 1.1),
+}
+
+
+@pytest.fixture(scope="module")
+def holes() -> dict:
+    return {
+        name: ar_descriptor(render_mask(shape, d, 0.3)[0]) for name, (shape, d) in HOLES.items()
+    }
+
+
+@pytest.mark.parametrize(
+    ("peg", "hole"),
+    [("square", "hole_square"), ("peg_cuboid_flat", "hole_rectangle"),
+     ("triangle", "hole_triangle")],
+)  # fmt: skip
+def test_pegs_find_their_holes(holes: dict, peg: str, hole: str) -> None:
+    """The peg seen large in the inspection view (120 px), turned, against the holes seen
+    small (33-50 px): the right hole, the others farther by a clear margin."""
+    p = ar_descriptor(render_mask(peg, 120.0, 1.1, (0.3, 0.2))[0])
+    m = nearest_hole(p, holes, min_margin=0.02)
+    assert m.hole == hole
+    assert m.candidates[0].name == hole
+    assert m.candidates[1].name == m.runner_up
+    assert m.margin == pytest.approx(m.runner_up_distance - m.distance)
+    assert m.relative_margin == pytest.approx(m.margin / m.runner_up_distance)
+    assert 0.0 < m.relative_margin <= 1.0
+    assert [c.distance for c in m.candidates] == sorted(c.distance for c in m.candidates)
+
+
+def test_two_circles_differ_in_size_only(holes: dict) -> None:
+    """Scale-free, a cylinder cannot choose between the two circles: refused, naming both
+    (their descriptors differ by the pixel noise of 34-41 px circles, ~0.05; the nearest
+    other hole is 1.4 away, so a margin of 0.15 is asked). With the metric size (the image
+    scale known) it chooses the nearer size."""
+    peg = ar_descriptor(render_mask("circle", 160.0)[0])
+    with pytest.raises(NoMatchError) as e:
+        nearest_hole(peg, holes, min_margin=0.15)
+    err = e.value
+    assert {err.nearest, err.runner_up} == {"hole_circle_large", "hole_circle_small"}
+    assert err.margin < 0.15
+    assert "hole_circle_large" in str(err) and "hole_circle_small" in str(err)
+    assert isinstance(err, VservoError) and isinstance(err, VisionErrorRoot)
+    sized = {n: sized_features(h, 1.1e-3) for n, h in holes.items()}  # holes at 1.1 mm/px
+    # a 30 mm cylinder seen at 0.1875 mm/px (160 px): the 37 mm hole is nearer in size
+    m = nearest_hole(sized_features(peg, 0.1875e-3), sized, min_margin=0.03)
+    assert (m.hole, m.runner_up) == ("hole_circle_small", "hole_circle_large")
+    # a 44 mm cylinder (0.275 mm/px): the 45 mm hole
+    m = nearest_hole(sized_features(peg, 0.275e-3), sized, min_margin=0.03)
+    assert (m.hole, m.runner_up) == ("hole_circle_large", "hole_circle_small")
+    assert m.distance < 0.1
+    assert m.margin > SIZE_WEIGHT * math.log10(45.0 / 37.0) / 2
+
+
+def test_relative_margin_refusal(holes: dict) -> None:
+    peg = ar_descriptor(render_mask("square", 90.0, 0.2)[0])
+    ok = nearest_hole(peg, holes)
+    with pytest.raises(NoMatchError, match="relative margin"):
+        nearest_hole(peg, holes, min_relative_margin=min(1.0, ok.relative_margin + 1e-6))
+    with pytest.raises(NoMatchError, match="margin of at least"):
+        nearest_hole(peg, holes, min_margin=ok.margin + 1e-6)
+
+
+def test_hu_vectors_go_through_the_same_matching() -> None:
+    """Plain feature vectors (the Hu peer) are matched the same way: the candidates'
+    distances are the masks' hu_distance (whether Hu picks the right hole is the confusion's
+    business: ``python -m vservo.vision.confusion``)."""
+    masks = {n: render_mask(s, d, 0.3)[0] for n, (s, d) in HOLES.items()}
+    peg = render_mask("hole_rectangle", 120.0, 1.0)[0]
+    m = nearest_hole(hu_features(peg), {n: hu_features(v) for n, v in masks.items()})
+    assert {c.name for c in m.candidates} == set(HOLES)
+    for c in m.candidates:
+        assert c.distance == pytest.approx(hu_distance(peg, masks[c.name]))
+
+
+def test_bad_calls_are_refused(holes: dict) -> None:
+    peg = ar_descriptor(render_mask("square", 90.0)[0])
+    with pytest.raises(VisionError, match="at least two holes"):
+        nearest_hole(peg, {"hole_square": holes["hole_square"]})
+    with pytest.raises(VisionError, match="same method"):
+        nearest_hole(peg, {"a": holes["hole_square"], "b": np.zeros(3)})
+    with pytest.raises(VisionError, match="not finite"):
+        nearest_hole(np.full(5, np.nan), holes)
+    with pytest.raises(VisionError, match="m per px"):
+        sized_features(peg, 0.0)

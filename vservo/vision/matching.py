@@ -1,0 +1,123 @@
+"""The hole for a peg: nearest descriptor, its distances and margin, refusal when unclear.
+
+Section 7: "Based on euclidean metric one determines the hole whose shape is most similar to
+the shape of the peg." Here the nearest hole is only returned when it is clearly nearest:
+the margin (second-nearest distance minus the nearest) must reach ``min_margin`` and the
+relative margin (margin / second-nearest distance, in [0, 1]) ``min_relative_margin``;
+otherwise :class:`~vservo.vision.errors.NoMatchError` names the two candidates.
+
+Scale: the AR descriptor is scale-free (radii over their mean), so a peg seen close up in
+the inspection view and a hole seen from afar compare directly. Two holes of the same shape
+and different sizes (the board's two circles) then have the same descriptor and every peg
+is refused between them; where the metric size is known (the image scale in m per pixel
+from the calibration), :func:`sized_features` appends a log-size term that tells them apart.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from vservo.vision.ar_shape import ArShape
+from vservo.vision.errors import NoMatchError, VisionError
+from vservo.vs.arrays import FloatArray, frozen
+
+__all__ = ["SIZE_WEIGHT", "Candidate", "HoleMatch", "nearest_hole", "sized_features"]
+
+SIZE_WEIGHT = 1.0
+"""Weight of log10(mean radius in m) in :func:`sized_features`: a 20 % larger radius adds
+0.08, less than the AR distance between the cell's two rectangles (aspect 1.45 and 1.6:
+0.12; a square is 1.0 from either). Kept
+low because a peg is smaller than its hole by its clearance (the cell's by 10-25 %): the
+term should split holes that differ in size only, not outweigh the shape."""
+
+Features = ArShape | npt.ArrayLike
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One hole and its descriptor distance from the peg."""
+
+    name: str
+    distance: float
+
+
+@dataclass(frozen=True)
+class HoleMatch:
+    """The chosen hole and how clearly it was chosen."""
+
+    hole: str
+    distance: float
+    runner_up: str
+    runner_up_distance: float
+    margin: float
+    """runner_up_distance - distance."""
+    relative_margin: float
+    """margin / runner_up_distance, in [0, 1] (1: the peg's descriptor equals the hole's)."""
+    candidates: tuple[Candidate, ...]
+    """Every hole, nearest first."""
+
+
+def _vector(f: Features, what: str) -> FloatArray:
+    v = np.asarray(f.features if isinstance(f, ArShape) else f, dtype=np.float64).reshape(-1)
+    if not np.all(np.isfinite(v)):
+        raise VisionError(f"the descriptor of {what} is not finite: {v}")
+    return v
+
+
+def sized_features(shape: ArShape, m_per_px: float, weight: float = SIZE_WEIGHT) -> FloatArray:
+    """(p + 3,) the AR features with ``weight * log10(mean radius [m])`` appended, for an
+    image of scale ``m_per_px`` at the region's depth."""
+    if not (math.isfinite(m_per_px) and m_per_px > 0.0):
+        raise VisionError(f"the image scale must be a positive number of m per px, got {m_per_px}")
+    size = weight * math.log10(shape.mean_radius_px * m_per_px)
+    return frozen(np.concatenate([shape.features, [size]]))
+
+
+def nearest_hole(
+    peg: Features,
+    holes: Mapping[str, Features],
+    min_margin: float = 0.0,
+    min_relative_margin: float = 0.0,
+) -> HoleMatch:
+    """The hole whose descriptor is nearest (Euclidean) to the peg's, given as
+    :class:`ArShape` or plain feature vectors (n,) of the same length (Hu vectors too).
+
+    Raises NoMatchError when the margin or the relative margin falls short, VisionError for
+    fewer than two holes or vectors of different lengths."""
+    if len(holes) < 2:
+        raise VisionError(
+            f"a margin needs at least two holes to compare, got {len(holes)}: {list(holes)}"
+        )
+    p = _vector(peg, "the peg")
+    cands: list[Candidate] = []
+    for name, h in holes.items():
+        v = _vector(h, f"hole {name!r}")
+        if v.shape != p.shape:
+            raise VisionError(
+                f"hole {name!r} has {v.size} features, the peg {p.size}; describe all with "
+                "the same method and parameters"
+            )
+        cands.append(Candidate(name, float(np.linalg.norm(v - p))))
+    cands.sort(key=lambda c: c.distance)
+    best, second = cands[0], cands[1]
+    margin = second.distance - best.distance
+    relative = margin / second.distance if second.distance > 0.0 else 0.0
+    if margin < min_margin or relative < min_relative_margin:
+        raise NoMatchError(
+            best.name, second.name, margin, min_margin,
+            detail=f"relative margin {relative:.3f}, needed {min_relative_margin:.3f}",
+        )  # fmt: skip
+    return HoleMatch(
+        hole=best.name,
+        distance=best.distance,
+        runner_up=second.name,
+        runner_up_distance=second.distance,
+        margin=margin,
+        relative_margin=relative,
+        candidates=tuple(cands),
+    )
