@@ -323,3 +323,45 @@ def experiment_servo(
         title=title,
         goal=goals,
     )
+
+
+@experiment_app.command("envelope")
+@option_groups
+def experiment_envelope(
+    trials: Annotated[
+        int, typer.Option(help="seeded random (disturbance, start) pairs (issue 10: >= 100)")
+    ] = 100,
+    seed: Annotated[int, typer.Option(help="seed of the disturbances and start places")] = 1,
+    variants: Variants = "both",
+    run: RunOptions = RunOptions(camera="auto"),
+) -> None:
+    """The whole disturbance envelope (issue 10): random pairs over pan -25..+25 deg, tilt
+    -8..+8 deg, focal change -6..+5 mm and start places; a map of success and final error
+    (PNG), JSON, markdown; issue 10's targets with PASS/FAIL (exit 1 if one fails)."""
+    from vservo.lab import envelope as env
+    from vservo.lab import section10 as s10
+
+    if variants not in s10.VARIANTS:
+        raise typer.BadParameter(f"--variants must be one of {', '.join(s10.VARIANTS)}")
+    cfg = env.EnvelopeConfig(
+        trials=trials,
+        seed=seed,
+        variants=s10.VARIANTS[variants],
+        camera=run.camera,
+        noise_sigma=run.noise_sigma,
+        time_scale=run.time_scale,
+        record=run.record,
+        render_samples=run.render_samples,
+    )
+    try:
+        with console.status(f"drawing {trials} pairs and checking them against the cameras ..."):
+            draw = env.plan_envelope(cfg)
+    except s10.Section10Error as exc:
+        console.print(f"[red]refused before anything moved:[/] {exc}")
+        raise typer.Exit(2) from None
+    run_dir = make_run_dir(run.runs, env.NAME)
+    res = env.run_envelope(cfg, run_dir, console, draw=draw)
+    paths = env.write_outputs(res, run_dir, run.docs or None)
+    env.print_targets(console, res)
+    console.print(f"envelope done in {res['wall_s']} s: " + ", ".join(paths))
+    raise typer.Exit(0 if env.targets_met(res) else 1)
