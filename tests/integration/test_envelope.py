@@ -1,5 +1,5 @@
-"""``vservo experiment envelope`` on real processes (issue 10): two (disturbance, start)
-pairs with the paper's controller, no recording; the run's files say what happened to
+"""``vservo experiment envelope`` on real processes (issue 10): one (disturbance, start)
+pair with the paper's controller, no recording; the run's files say what happened to
 every trial, the same way in the JSON, the markdown and on the console."""
 
 from __future__ import annotations
@@ -20,13 +20,13 @@ pytestmark = [pytest.mark.integration, pytest.mark.timeout(600)]
 five on 2 cores shared by eight (a cycle takes ~3 s instead of 0.23 s)."""
 
 SEED = 1
-"""Its first two pairs (wide cameras): pan -22.76 tilt -7.05 focal -3.5, and pan -8.82
-tilt 6 focal +2.63 (deg, deg, mm)."""
+"""Its first pair (wide cameras): pan -22.76 tilt -7.05 focal -3.5 (deg, deg, mm). One pair
+keeps the test's share of ``make test`` small (the 45-sample calibration dominates)."""
 
 
-def test_two_pairs_of_the_envelope_on_a_cell(tmp_path) -> None:
+def test_a_pair_of_the_envelope_on_a_cell(tmp_path) -> None:
     vservo = os.path.join(os.path.dirname(sys.executable), "vservo")
-    args = ["experiment", "envelope", "--trials", "2", "--seed", str(SEED)]
+    args = ["experiment", "envelope", "--trials", "1", "--seed", str(SEED)]
     args += ["--variants", "paper", "--no-record", "--runs", str(tmp_path)]
     p = subprocess.run(
         [vservo, *args],
@@ -37,7 +37,7 @@ def test_two_pairs_of_the_envelope_on_a_cell(tmp_path) -> None:
     )
     out = p.stdout + p.stderr
     print(out[-4000:])
-    # Two pairs are too few for issue 10's first target: the command says so, exit 1.
+    # One pair is too few for issue 10's first target: the command says so, exit 1.
     assert p.returncode == 1, out
     assert "Traceback" not in out, out
     (run_dir,) = [d for d in tmp_path.iterdir() if d.name.endswith("-envelope")]
@@ -51,8 +51,8 @@ def test_two_pairs_of_the_envelope_on_a_cell(tmp_path) -> None:
     assert cfg["spec"]["stop_mm"] == 1.0 and cfg["spec"]["max_cycles"] == 60
     assert res["calibration"]["samples"] == 45
     # the pairs run are the pairs drawn for this seed, before anything moved
-    drawn = env.draw_pairs(2, SEED)
-    assert len(res["pairs"]) == 2
+    drawn = env.draw_pairs(1, SEED)
+    assert len(res["pairs"]) == 1
     for pr, want in zip(res["pairs"], drawn.pairs, strict=True):
         d = s10.Disturbance(**pr["disturbance"])
         assert d == want.disturbance
@@ -78,15 +78,15 @@ def test_two_pairs_of_the_envelope_on_a_cell(tmp_path) -> None:
             f"{t['end_error_mm']}, {t['wall_s']} s; {t['cause']}"
         )
     sm = res["summary"]["paper"]
-    assert sm["pairs"] == 2
+    assert sm["pairs"] == 1
     assert sm["successes"] == sum(pr["variants"]["paper"]["envelope_success"] for pr in res["pairs"])
-    # the targets: printed with PASS/FAIL, in the markdown, the first one failed (2 < 100)
+    # the targets: printed with PASS/FAIL, in the markdown, the first one failed (1 < 100)
     tg = res["targets"]
-    assert len(tg) == 3 and not tg[0]["pass"] and "(only 2 pairs)" in tg[0]["measured"]
+    assert len(tg) == 3 and not tg[0]["pass"] and "(only 1 pairs)" in tg[0]["measured"]
     assert "issue 10's targets" in out and "FAIL" in out
     md = (run_dir / "envelope.md").read_text()
     for t in tg:
         ok = "PASS" if t["pass"] else "FAIL"
         assert f"| {t['controller']} | {t['target']} | {t['measured']} | {ok} |" in md
-    assert f"| P-control (paper) | {sm['successes']}/2 " in md
+    assert f"| P-control (paper) | {sm['successes']}/1 " in md
     assert "envelope done in" in out
