@@ -38,6 +38,7 @@ from vservo.lab.section10 import (
     ServoSpec,
     Variant,
     cell_env,
+    check_cameras,
     validate,
 )
 from vservo.lab.section10.report import save_json
@@ -168,17 +169,7 @@ def _run_on(
     run_dir: str,
     console: Console,
 ) -> None:
-    from sim_robot.scene import camera_profile
-
-    spec = camera_profile(draw.camera)
-    # The cell's first frame also starts its renderer: give it time on a loaded machine.
-    frame = lb.client.capture(timeout_s=20.0)
-    if (frame.left.width, frame.left.height) != (spec.width_px, spec.height_px):
-        raise Section10Error(
-            f"the cell's cameras give {frame.left.width} x {frame.left.height} images, the "
-            f"{draw.camera!r} profile {spec.width_px} x {spec.height_px}: start the cell with "
-            f"VSERVO_CAMERA={draw.camera}"
-        )
+    check_cameras(lb, draw.camera)
     bench = Bench(lb, run_dir, console)
     result["nominal_head"] = {k: getattr(bench.head0, k) for k in bench.head0.__struct_fields__}
     cal = bench.calibrate(CALIBRATION_SAMPLES)

@@ -77,6 +77,7 @@ from vservo.lab.section10.report import (
 )
 from vservo.lab.section10.runner import (
     cell_env,
+    check_cameras,
     run_rows,
 )
 from vservo.lab.section10.stats import (
@@ -142,6 +143,7 @@ __all__ = [
     "ViewGeometry",
     "box_text",
     "cell_env",
+    "check_cameras",
     "check_views",
     "draw_goals",
     "err_mm",

@@ -30,7 +30,7 @@ from vservo.lab.section10.views import Plan, preflight
 from vservo.launch.launcher import CellLauncher
 from vservo.runtime.rundir import stamp_iso
 
-__all__ = ["cell_env", "run_rows"]
+__all__ = ["cell_env", "check_cameras", "run_rows"]
 
 
 def run_rows(
@@ -101,6 +101,22 @@ def run_rows(
     return result
 
 
+def check_cameras(lb: Lab, camera: str) -> None:
+    """Refuse a cell whose cameras are not the ``camera`` profile's (before anything moves)."""
+    from sim_robot.scene import camera_profile
+
+    spec = camera_profile(camera)
+    # The first frame of a fresh cell (shaders, buffers, a wide render on a loaded host)
+    # can take several seconds: be patient once.
+    frame = lb.client.capture(timeout_s=20.0)
+    if (frame.left.width, frame.left.height) != (spec.width_px, spec.height_px):
+        raise Section10Error(
+            f"the cell's cameras give {frame.left.width} x {frame.left.height} images, the "
+            f"{camera!r} profile {spec.width_px} x {spec.height_px}: start the cell with "
+            f"VSERVO_CAMERA={camera}"
+        )
+
+
 def cell_env(camera: str, render_samples: int) -> dict[str, str]:
     """The environment that gives a launched cell these cameras and this anti-aliasing."""
     return {"VSERVO_CAMERA": camera, "VSERVO_RENDER_SAMPLES": str(render_samples)}
@@ -117,18 +133,7 @@ def _run_on(
     run_dir: str,
     console: Console,
 ) -> None:
-    from sim_robot.scene import camera_profile
-
-    spec = camera_profile(camera)
-    # The first frame of a fresh cell (shaders, buffers, a wide render on a loaded host)
-    # can take several seconds: be patient once.
-    frame = lb.client.capture(timeout_s=20.0)
-    if (frame.left.width, frame.left.height) != (spec.width_px, spec.height_px):
-        raise Section10Error(
-            f"the cell's cameras give {frame.left.width} x {frame.left.height} images, the "
-            f"{camera!r} profile {spec.width_px} x {spec.height_px}: start the cell with "
-            f"VSERVO_CAMERA={camera}"
-        )
+    check_cameras(lb, camera)
     bench = Bench(lb, run_dir, console)
     result["nominal_head"] = {k: getattr(bench.head0, k) for k in bench.head0.__struct_fields__}
     for n in sorted({r.samples for r in rows}, reverse=True):
