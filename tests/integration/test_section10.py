@@ -27,12 +27,12 @@ REALISM = "kinematic"
 """The idealised cell plus the arm's kinematic error, for every simulated process (world
 and cameras agree): the world's arm differs from the model its driver knows (issue 9;
 seed 0: the reported hand tip is 0.97-1.15 mm from the true one over the working space,
-sim_robot.kinematic_error), which the paper's contrast needs. Not the realistic default:
-there this row fails (issue 9, left): in paper trial 1 at cycle 5 the hand-tip detector
-loses the tip in the wide camera zoomed out to 11.25 mm ("a finger end could not be
-measured"; with the top lamp's shadows on it takes the fingers' shadow instead and the
-controller commands a place outside the working space), and the depth error's median is
-0.50-0.53 mm (limit below)."""
+sim_robot.kinematic_error), which the paper's contrast needs. Not the realistic default,
+for time: the realistic wide stereo render (1280 x 960, textures, shadows) takes seconds a
+frame on 2 cores, and twice on a loaded machine here the test's calibration ended on a
+capture timeout. The row itself passes in the realistic cell since issue 10's servo rides
+out the frame that lost the hand tip (README: realistic Table 3, row 5 6/6 with either
+controller but for one start move refused by a starved lease, end median <= 0.45 mm)."""
 SERVO_MEDIAN_MM, SERVO_MAX_MM = 0.5, 1.0
 """The servo's final error against truth per coordinate, median and max over the trials:
 issue 9's targets for servoing in the realistic cell (README, Table 3 row 5, 45 samples,
