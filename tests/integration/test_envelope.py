@@ -16,8 +16,8 @@ from vservo.lab import envelope as env
 from vservo.lab import section10 as s10
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(600)]
-"""About a minute on an idle machine (a 45-sample calibration and two trials, wide cameras);
-five on 2 cores shared by eight (a cycle takes ~3 s instead of 0.23 s)."""
+"""Under a minute on an idle machine (an 8-sample calibration and one trial, wide cameras;
+the benchmark's own default is 45 samples); a few on 2 cores shared by eight."""
 
 SEED = 1
 """Its first pair (wide cameras): pan -22.76 tilt -7.05 focal -3.5 (deg, deg, mm). One pair
@@ -26,7 +26,7 @@ keeps the test's share of ``make test`` small (the 45-sample calibration dominat
 
 def test_a_pair_of_the_envelope_on_a_cell(tmp_path) -> None:
     vservo = os.path.join(os.path.dirname(sys.executable), "vservo")
-    args = ["experiment", "envelope", "--trials", "1", "--seed", str(SEED)]
+    args = ["experiment", "envelope", "--trials", "1", "--seed", str(SEED), "--samples", "8"]
     args += ["--variants", "paper", "--no-record", "--runs", str(tmp_path)]
     p = subprocess.run(
         [vservo, *args],
@@ -49,7 +49,7 @@ def test_a_pair_of_the_envelope_on_a_cell(tmp_path) -> None:
     assert cfg["camera"] == "wide" and cfg["camera_requested"] == "auto"
     assert [v["name"] for v in cfg["variants"]] == ["paper"]
     assert cfg["spec"]["stop_mm"] == 1.0 and cfg["spec"]["max_cycles"] == 60
-    assert res["calibration"]["samples"] == 45
+    assert res["calibration"]["samples"] == 8 == cfg["samples"]
     # the pairs run are the pairs drawn for this seed, before anything moved
     drawn = env.draw_pairs(1, SEED)
     assert len(res["pairs"]) == 1

@@ -332,6 +332,7 @@ def experiment_envelope(
         int, typer.Option(help="seeded random (disturbance, start) pairs (issue 10: >= 100)")
     ] = 100,
     seed: Annotated[int, typer.Option(help="seed of the disturbances and start places")] = 1,
+    samples: Annotated[int, typer.Option(help="calibration samples: 8, 45, 225")] = 45,
     variants: Variants = "both",
     run: RunOptions = RunOptions(camera="auto"),
 ) -> None:
@@ -352,6 +353,7 @@ def experiment_envelope(
         time_scale=run.time_scale,
         record=run.record,
         render_samples=run.render_samples,
+        samples=samples,
     )
     try:
         with console.status(f"drawing {trials} pairs and checking them against the cameras ..."):

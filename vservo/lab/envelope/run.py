@@ -67,6 +67,8 @@ class EnvelopeConfig:
     time_scale: float = 0.0
     record: bool = True
     render_samples: int = 4
+    samples: int = CALIBRATION_SAMPLES
+    """Calibration samples (8, 45, 225); the benchmark's figures are with 45."""
 
     def bench_config(self) -> BenchConfig:
         """The same settings as Section 10's, for its validation and its Bench."""
@@ -90,8 +92,8 @@ def plan_envelope(cfg: EnvelopeConfig) -> Draw:
         raise Section10Error(f"--camera must be standard, wide or auto, got {cfg.camera!r}")
     bc = cfg.bench_config()
     validate([], bc)
-    draw = draw_pairs(cfg.trials, cfg.seed, cfg.camera, CALIBRATION_SAMPLES, SPEC)
-    validate([row_of(p.disturbance, CALIBRATION_SAMPLES, SPEC) for p in draw.pairs], bc)
+    draw = draw_pairs(cfg.trials, cfg.seed, cfg.camera, cfg.samples, SPEC)
+    validate([row_of(p.disturbance, cfg.samples, SPEC) for p in draw.pairs], bc)
     return draw
 
 
@@ -117,7 +119,7 @@ def run_envelope(
             "camera": draw.camera,
             "camera_requested": cfg.camera,
             "variants": [asdict(v) | {"label": v.label} for v in cfg.variants],
-            "samples": CALIBRATION_SAMPLES,
+            "samples": cfg.samples,
             "spec": asdict(SPEC),
             "success_mm": SUCCESS_MM,
             "envelope": {
@@ -172,7 +174,7 @@ def _run_on(
     check_cameras(lb, draw.camera)
     bench = Bench(lb, run_dir, console)
     result["nominal_head"] = {k: getattr(bench.head0, k) for k in bench.head0.__struct_fields__}
-    cal = bench.calibrate(CALIBRATION_SAMPLES)
+    cal = bench.calibrate(cfg.samples)
     result["calibration"] = cal
     for pair in draw.pairs:
         result["pairs"].append(_run_pair(bench, cal["path"], pair, cfg, console))
