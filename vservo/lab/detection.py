@@ -18,7 +18,9 @@ hand at the working-space centre (fingers down, nominal light) and acquires its 
 there when the detector offers that; every condition then starts from a copy of it.
 
 Targets (issue 9): detections >= 99 %, error median <= 0.2 px, max <= 1 px per condition.
-``vservo experiment detection`` prints the table (:func:`detection_markdown`).
+``vservo experiment detection`` prints the table (:func:`detection_markdown`). The head
+disturbed over Section 10's envelope, the fingers at the image border and far off the axis,
+both camera profiles (issue 10): :mod:`vservo.lab.detection_views`.
 """
 
 from __future__ import annotations
@@ -42,7 +44,9 @@ __all__ = [
     "CONDITIONS",
     "TARGETS",
     "Condition",
+    "DetectionCell",
     "detection_markdown",
+    "open_detection_cell",
     "run_detection_experiment",
 ]
 
@@ -121,7 +125,7 @@ def _pose(ph: Any, p: np.ndarray, sight: np.ndarray, deg: float, q: np.ndarray
 
 
 @dataclass
-class _Cell:
+class DetectionCell:
     """Physics, renderer and the set-up detectors of one configuration."""
 
     cfg: Any
@@ -134,13 +138,15 @@ class _Cell:
         self.renderer.close()
 
 
-def _open_cell(cfg: Any, seed: int) -> _Cell:
+def open_detection_cell(cfg: Any, seed: int) -> DetectionCell:
+    """Physics, renderer and one set-up detector per camera for the configuration ``cfg``:
+    the hand at the working-space centre, nominal head, template acquired where offered."""
     from services.features.handtip import HandTipDetector, HandTipParams
     from sim_robot.physics import CellPhysics
     from sim_robot.render import StereoRenderer
 
     ph = CellPhysics(cfg)
-    cell = _Cell(cfg, ph, StereoRenderer(ph.model, cfg))
+    cell = DetectionCell(cfg, ph, StereoRenderer(ph.model, cfg))
     imgs = cell.renderer.render_stereo(ph.data, FOCUS_M, 0.5, np.random.default_rng(seed))
     # Configured for the cell's fingers as the features service is (the launcher's flag).
     params = HandTipParams(end_face_depth_mm=float(cfg.finger_end_face_m) * 1e3)
@@ -164,7 +170,9 @@ def _open_cell(cfg: Any, seed: int) -> _Cell:
     return cell
 
 
-def _run_condition(cell: _Cell, cond: Condition, grid: np.ndarray, seed: int) -> dict[str, Any]:
+def _run_condition(
+    cell: DetectionCell, cond: Condition, grid: np.ndarray, seed: int
+) -> dict[str, Any]:
     from sim_robot import names as N
     from sim_robot.scene import head_position
     from sim_robot.truth import camera_matrices
@@ -258,13 +266,13 @@ def run_detection_experiment(
     places = WORKING_SPACE.grid(*grid)
     results: dict[str, Any] = {"started": stamp_iso(), "grid": list(grid), "camera": camera,
                                "targets": TARGETS, "focus_m": list(FOCUS_M), "rows": []}
-    cells: dict[Any, _Cell] = {}
+    cells: dict[Any, DetectionCell] = {}
     try:
         for name in names:
             cond = by_name[name]
             key = cond.config_key()
             if key not in cells:
-                cells[key] = _open_cell(_config(cond, camera), seed)
+                cells[key] = open_detection_cell(_config(cond, camera), seed)
             row = _run_condition(cells[key], cond, places, seed)
             row["setup"] = cells[key].setup
             results["rows"].append(row)

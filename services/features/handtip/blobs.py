@@ -22,6 +22,8 @@ from services.features.handtip.params import HandTipParams
 
 BORDER_PX = 2
 """A region this close to the image border (full resolution) touches it."""
+SIDES = ("left", "right", "top", "bottom")
+"""The image borders by name, as reasons give them."""
 
 
 @dataclass(frozen=True)
@@ -45,6 +47,22 @@ class Blob:
     """The region touches the border elsewhere (a finger cut lengthwise)."""
     darkness: float
     """Relative darkness of the region's darkest decile (0 .. 1)."""
+    sides: tuple[str, ...] = ()
+    """The image borders (:data:`SIDES`) the region touches."""
+
+
+def border_sides(pts: np.ndarray, shape: tuple[int, ...], margin: float) -> tuple[str, ...]:
+    """The borders (:data:`SIDES`) that image points (N, 2) come within ``margin`` px of or
+    lie beyond, in the order of :data:`SIDES`; ``shape`` is the image's (H, W)."""
+    h, w = shape[:2]
+    x, y = pts[:, 0], pts[:, 1]
+    near = (x < margin, x > w - 1 - margin, y < margin, y > h - 1 - margin)
+    return tuple(s for s, n in zip(SIDES, near, strict=True) if bool(np.any(n)))
+
+
+def named(sides: tuple[str, ...]) -> str:
+    """`` (left)``, `` (left, top)``: the borders a reason names; empty if none."""
+    return f" ({', '.join(sides)})" if sides else ""
 
 
 def _reduce(img: np.ndarray, scale: int) -> np.ndarray:
@@ -62,9 +80,14 @@ def relative_darkness(small: np.ndarray, kernel_px: int) -> tuple[np.ndarray, np
     return diff / np.maximum(bg, 1.0), diff
 
 
-def find_blobs(img: np.ndarray, p: HandTipParams, scale: int, width_px: float) -> list[Blob]:
+def find_blobs(
+    img: np.ndarray, p: HandTipParams, scale: int, width_px: float,
+    stubs: list[Blob] | None = None,
+) -> list[Blob]:  # fmt: skip
     """Finger candidates in the (H, W) uint8 ``img`` searched at 1/``scale`` resolution for
-    fingers about ``width_px`` wide (full resolution)."""
+    fingers about ``width_px`` wide (full resolution). ``stubs``, if given, receives the
+    regions of a finger's width that touch the border but are too short to be candidates
+    (the little of a finger the image still shows: a reason names that border)."""
     small = _reduce(img, scale)
     kernel = int(max(7, 2 * round(1.6 * width_px / scale) + 1))
     rd, diff = relative_darkness(small, kernel)
@@ -91,8 +114,19 @@ def find_blobs(img: np.ndarray, p: HandTipParams, scale: int, width_px: float) -
             continue
         mask = (labels[y : y + h, x : x + w] == i).astype(np.uint8)
         blob = _shape(mask, (x, y), p, scale, small.shape, rd)
-        if blob is not None:
+        if blob is None:
+            continue
+        elongation = blob.length_px / blob.width_px
+        if elongation >= p.min_elongation:
             out.append(blob)
+        elif (
+            (blob.border_lo or blob.border_hi)
+            and elongation >= p.min_cut_elongation
+            and blob.darkness >= p.black_darkness
+        ):
+            out.append(blob)  # what the border leaves of a finger entering the image
+        elif stubs is not None and blob.sides:
+            stubs.append(blob)
     return out
 
 
@@ -112,27 +146,40 @@ def _shape(
     # n pixels in a row have variance (n^2 - 1) / 12 about their mean.
     length = float(np.sqrt(12.0 * max(lam1, 0.0) + 1.0)) * scale
     width = float(np.sqrt(12.0 * max(lam2, 0.0) + 1.0)) * scale
-    if not p.min_width_px <= width <= p.max_width_px or length < p.min_elongation * width:
-        return None
     theta = 0.5 * float(np.arctan2(2.0 * mu11, mu20 - mu02))
     major = np.array([np.cos(theta), np.sin(theta)])
     ys, xs = np.nonzero(mask)
     x0, y0 = at
     xs, ys = xs + x0, ys + y0
     mean = np.array([m["m10"] / m["m00"] + x0, m["m01"] / m["m00"] + y0])
-    s = (xs - mean[0]) * major[0] + (ys - mean[1]) * major[1]
     sh, sw = size
+    borders = (
+        ("left", xs * scale < BORDER_PX, (0.0, 1.0)),
+        ("right", (xs + 1) * scale > sw * scale - BORDER_PX, (0.0, 1.0)),
+        ("top", ys * scale < BORDER_PX, (1.0, 0.0)),
+        ("bottom", (ys + 1) * scale > sh * scale - BORDER_PX, (1.0, 0.0)),
+    )
+    touched = [(a, t) for _, t, a in borders if t.any()]
+    if len(touched) == 1 and length < 2.0 * width:
+        # Little of a finger inside one border: its outline is no guide to its direction,
+        # the border is (a finger entering the image crosses it; Hough refines).
+        along = touched[0][0]
+        major = np.array([along[1], along[0]])
+        u = (xs - mean[0]) * major[0] + (ys - mean[1]) * major[1]
+        v = (ys - mean[1]) * major[0] - (xs - mean[0]) * major[1]
+        length = float(np.sqrt(12.0 * float(np.mean(u * u)) + 1.0)) * scale
+        width = float(np.sqrt(12.0 * float(np.mean(v * v)) + 1.0)) * scale
+    if not p.min_width_px <= width <= p.max_width_px:
+        return None
+    s = (xs - mean[0]) * major[0] + (ys - mean[1]) * major[1]
     s_lo, s_hi = float(s.min()), float(s.max())
     # A border the blob runs along cuts it lengthwise; one across it cuts an end.
     cut_lo = cut_hi = cut_side = False
-    for touching, along in (
-        (xs * scale < BORDER_PX, (0.0, 1.0)),
-        ((xs + 1) * scale > sw * scale - BORDER_PX, (0.0, 1.0)),
-        (ys * scale < BORDER_PX, (1.0, 0.0)),
-        ((ys + 1) * scale > sh * scale - BORDER_PX, (1.0, 0.0)),
-    ):
+    sides: list[str] = []
+    for side, touching, along in borders:
         if not touching.any():
             continue
+        sides.append(side)
         if abs(major[0] * along[0] + major[1] * along[1]) > 0.7:
             cut_side = True
         elif float(s[touching].mean()) < 0.5 * (s_lo + s_hi):
@@ -150,4 +197,5 @@ def _shape(
         border_hi=cut_hi,
         border_side=cut_side,
         darkness=float(rd[ys, xs].max()),
+        sides=tuple(sides),
     )

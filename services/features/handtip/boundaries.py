@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from services.features.handtip.blobs import border_sides, named
 from services.features.handtip.hough import edges, hough_line
 from services.features.handtip.pairing import Finger, Pair
 from services.features.handtip.params import HandTipParams
@@ -72,6 +73,11 @@ def _side(
     length = f.s_tip - f.s_palm
     s0 = f.s_palm + p.straight_margin * length
     s1 = f.s_tip - max(p.straight_margin * length, 0.5 * pair.width + 1.0)
+    if f.cut_palm and s1 - s0 < 2.0 * pair.width:
+        # Little of the finger inside the border: no palm to keep away from, and all of
+        # the straight side down to where the end's blur begins is needed.
+        s0 = f.s_palm + 1.0
+        s1 = f.s_tip - (2.5 + 0.1 * pair.width)
     if s1 - s0 < 4:
         return None
     t_exp = f.t_centre + sign * 0.5 * f.width
@@ -149,9 +155,11 @@ def _end(
             base, t = base[inside], t[inside]
         c = crossings(imgf, base, normal, half + 2, p.min_contrast, max(2.0, 2.5 * sigma))
         if c.ok.sum() < (1 if cut else 2):
-            if outside(imgf, base, half + 2).any():
+            out = outside(imgf, base, half + 2)
+            if out.any():
+                where = named(border_sides(base[out], imgf.shape, half + 2))
                 raise NotMeasured(
-                    "fingers cut by the border: the finger ends are outside the image"
+                    f"fingers cut by the border{where}: the finger ends are outside the image"
                 )
             raise NotMeasured("a finger end could not be measured")
         tried += t.size

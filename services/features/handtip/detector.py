@@ -25,7 +25,12 @@ expected one, decides.
 Confidence = NCC score x exp(-(fit RMS / fit_scale)^2) x the fraction of profiles that
 were inliers: near 1 for clean, straight, well-matched boundaries; it falls with noise,
 clutter on a boundary and a poor match. Every failure is an honest "not found" with the
-reason. Image coordinates: x right, y down, (0, 0) the centre of the top-left pixel.
+reason; where the image border is the cause (the tips beyond it, a finger beyond it with
+only its partner or a sliver in view, too little of the tips inside to verify) the reason
+says "fingers cut by the border (left)" naming the border(s): left, right, top, bottom, so
+that a controller knows which way the hand left. What the border leaves of a finger entering
+the image is a candidate down to 0.6 finger widths long, if it is as black as the fingers.
+Image coordinates: x right, y down, (0, 0) the centre of the top-left pixel.
 """
 
 from __future__ import annotations
@@ -33,7 +38,7 @@ from __future__ import annotations
 import numpy as np
 
 import services.features.handtip.boundaries as boundaries
-from services.features.handtip.blobs import Blob, find_blobs
+from services.features.handtip.blobs import Blob, border_sides, find_blobs, named
 from services.features.handtip.pairing import Pair, candidate_pairs, orient
 from services.features.handtip.params import HandTipParams
 from services.features.handtip.template import (
@@ -107,14 +112,22 @@ class HandTipDetector:
         prior = last[1] if last is not None else None
         imgf = img.astype(np.float32)  # sampled with sub-pixel interpolation many times
         reasons: list[str] = []
+        # Said only if nothing better: a lone finger at the border, and border failures of
+        # pairs not as black as the fingers (a background structure the border cuts).
+        hints: list[str] = []
+        weak: list[str] = []
         tried: set[int] = set()
         for w in (width, 2.5 * width, 0.45 * width):
             scale = _scale_for(w)
             if scale in tried:
                 continue
             tried.add(scale)
-            blobs = find_blobs(img, self.p, scale, w)
+            stubs: list[Blob] = []
+            blobs = find_blobs(img, self.p, scale, w, stubs)
             pairs = candidate_pairs(blobs, self.p, w)
+            lone = _lone_finger_reason(blobs, stubs, img.shape, w, self.p)
+            if lone:
+                hints.append(lone)
             if not pairs:
                 reasons.append(_no_pair_reason(blobs))
                 continue
@@ -124,14 +137,15 @@ class HandTipDetector:
             # expected one, decides (dark bars in the background can look as finger-like).
             found: list[tuple[int, float, PointResult]] = []
             for _, f, g in pairs:
+                black = min(f.darkness, g.darkness) >= self.p.black_darkness
                 pair = orient(imgf, f, g, self.p, prior)
                 if isinstance(pair, str):
-                    reasons.append(pair)
+                    _note(pair, black, reasons, weak)
                     continue
                 try:
                     r = self._measure(img, imgf, pair)
                 except boundaries.NotMeasured as exc:
-                    reasons.append(str(exc))
+                    _note(str(exc), black, reasons, weak)
                     continue
                 if r.found:
                     palm = min(1.0, pair.palm_step / 0.3) if pair.how == "palm" else 1.0
@@ -146,7 +160,7 @@ class HandTipDetector:
                 return r
             if any("cut by the border" in x for x in reasons):
                 break  # the fingers are here, their ends are not: no other scale has them
-        return PointResult(False, reason=_best_reason(reasons))
+        return PointResult(False, reason=_best_reason(reasons + hints + weak))
 
     # ------------------------------------------------------------------ one pair
 
@@ -191,8 +205,10 @@ class HandTipDetector:
             note = note if note.startswith("drawn") else "drawn template"
         m = match_template(imgf, tpl, tip, d_axis, gap + width, p.ncc_search_px)
         if m is None:
+            near = named(border_sides(tip[None, :], img.shape, 2.0 * (gap + width)))
             raise boundaries.NotMeasured(
-                "finger tips too close to the image border for template verification"
+                f"fingers cut by the border{near}: too little of the finger tips inside the "
+                "image for template verification"
             )
         score, ncc_xy, searched = m
         sharp = float(np.median(steep)) if steep else 0.0
@@ -225,6 +241,47 @@ def _no_pair_reason(blobs: list[Blob]) -> str:
     if len(blobs) < 2:
         return f"{len(blobs)} finger-like dark region(s), need two"
     return f"no two of {len(blobs)} dark regions form a pair of fingers"
+
+
+def _note(reason: str, black: bool, reasons: list[str], weak: list[str]) -> None:
+    """A pair's failure: to ``weak`` if it blames the border for a pair less black than the
+    fingers (it must not hide a lone real finger's border, nor stop the search)."""
+    (reasons if black or "cut by the border" not in reason else weak).append(reason)
+
+
+def _lone_finger_reason(
+    blobs: list[Blob], stubs: list[Blob], shape: tuple[int, ...], width_px: float,
+    p: HandTipParams,
+) -> str:  # fmt: skip
+    """Why no pair is whole when the border takes a finger: a finger candidate (or a stub
+    of one) touching the border, or lying within a gripper's span of it across its length
+    (its partner would be beyond); "" when no region looks like that. Names the border(s)
+    for a controller: the hand is to be brought back from that side."""
+    best: tuple[float, tuple[str, ...]] | None = None
+    for i, b in enumerate([*blobs, *stubs]):
+        if b.border_side and b.width_px <= 0.8 * width_px and b.length_px >= 3.5 * width_px:
+            # A sliver of a finger the border runs along: narrower than a finger, about as
+            # long (6.5 widths), lighter the thinner it is (its pixels partly background).
+            if b.darkness < 0.65 * p.black_darkness:
+                continue
+        elif b.darkness < p.black_darkness or not 0.4 <= b.width_px / width_px <= 2.5:
+            continue
+        sides = b.sides
+        if not sides and i < len(blobs):
+            # Across its length the partner is at most a gap and a width away.
+            e = np.array([b.direction[1], -b.direction[0]])
+            reach = (p.max_gap_widths + 1.5) * max(b.width_px, 0.5 * width_px)
+            reach = min(reach, 4.0 * max(b.width_px, width_px) + b.width_px)
+            ends = np.array([b.centre + reach * e, b.centre - reach * e])
+            sides = border_sides(ends, shape, 0.0)
+        if not sides:
+            continue
+        if best is None or b.darkness > best[0]:
+            best = (b.darkness, sides)
+    if best is None:
+        return ""
+    return (f"fingers cut by the border{named(best[1])}: a finger-like region at the border, "
+            "its partner outside the image")
 
 
 def _best_reason(reasons: list[str]) -> str:

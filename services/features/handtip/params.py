@@ -19,7 +19,11 @@ class HandTipParams:
     min_area_px: int = 40
     """Smallest dark region (full-resolution pixels) kept as a finger candidate."""
     min_elongation: float = 2.5
-    """Finger length over width, at least."""
+    """Finger length over width, at least ..."""
+    min_cut_elongation: float = 0.6
+    """... or this for a region whose end the image border cuts (a finger entering the
+    image: the tip may be only a finger width inside), if it is as black as the fingers
+    (``black_darkness``)."""
     min_contrast: float = 12.0
     """Grey levels: a finger is darker than its surroundings by at least this (noise floor)."""
     core_fraction: float = 0.6
@@ -37,6 +41,14 @@ class HandTipParams:
     max_gap_widths: float = 10.0
     max_level_lengths: float = 0.3
     """Finger ends offset along the axis by at most this fraction of the finger length."""
+    black_darkness: float = 0.9
+    """Relative darkness (of a region's darkest decile) that only the black fingers reach:
+    0.95-0.97 in the cell, its board's holes 0.84, other dark things less. What the border
+    leaves of a finger is trusted only that dark: a region shorter than ``min_elongation``
+    cut by the border is a candidate, and a lone region at the border makes a "not found"
+    name that border (the other finger beyond it), only then (a sliver of a finger the
+    border runs along, narrower than a finger and at least 3.5 widths long: 0.65 of it, as
+    its pixels are partly background)."""
     max_pairs: int = 3
     """Candidate pairs measured, best first, before giving up."""
     palm_margin: float = 0.12

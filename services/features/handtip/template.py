@@ -136,7 +136,8 @@ def match_template(
     ``span_px`` (gap + width: the opening plus one finger, a fixed length in the scene,
     unlike the apparent width, which grows with the side face seen obliquely). Near the
     border only the given position is scored, over the pixels inside the image (no search,
-    no adjustment). None if nothing can be scored."""
+    no adjustment). None if too little can be scored (under a quarter of the template's
+    mask, or under half of its rows at and below the tip)."""
     k = span_px / (tpl.gap_px + tpl.width_px)
     th, tw = tpl.patch.shape
     r = search_px
@@ -153,7 +154,10 @@ def match_template(
         return float(score), pos, True
     sub = win[r : r + th, r : r + tw]
     ok = np.isfinite(sub) & (mask > 0)
-    if ok.sum() < 0.5 * (mask > 0).sum():
+    # The finger ends and the ground around them (the rows at the tip) must be inside; a
+    # finger entering the image a finger width above the tip leaves a quarter of the mask.
+    row = max(int(tpl.tip[1]) - 2, 0)
+    if ok.sum() < 0.25 * (mask > 0).sum() or ok[row:].sum() < 0.5 * (mask[row:] > 0).sum():
         return None
     a = sub[ok] - sub[ok].mean()
     b = tpl.patch[ok] - tpl.patch[ok].mean()
