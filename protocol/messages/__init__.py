@@ -46,6 +46,7 @@ from protocol.messages.controller import (
     ServoStatus,
 )
 from protocol.messages.features import (
+    FINGER_END_KINDS,
     AcquireTemplatesReply,
     AcquireTemplatesRequest,
     Features,
@@ -101,6 +102,7 @@ ALL_MESSAGES: tuple[type[Message], ...] = (
 
 __all__ = [
     "ALL_MESSAGES",
+    "FINGER_END_KINDS",
     "MAX_IMAGE_SIDE_PX",
     "MAX_LIST",
     "SCHEMA_VERSION",

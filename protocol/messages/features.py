@@ -16,6 +16,11 @@ from protocol.messages.base import (
 )
 from protocol.messages.head import HeadState
 
+FINGER_END_KINDS = ("finger_end_a", "finger_end_b")
+"""Point kinds sent with every hand tip found: each finger's end centre (where its middle
+line meets the fingers' end line), the fingers in image order (left to right for fingers
+pointing down), for a stereo consumer's perspective correction of the hand tip."""
+
 
 class PointFeature(Message, kw_only=True):
     """One point measured in one image (``camera`` 0 = left, 1 = right)."""

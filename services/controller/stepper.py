@@ -77,17 +77,8 @@ class ArmStepper:
 
     def measure(self, kinds: tuple[str, ...] = ("hand_tip",)) -> Features:
         # Measure only on a frame captured after the last motion was done.
-        try:
-            f = self.client.measure(not_before_ns=self.done_ns, kinds=kinds)
-        except (RemoteError, RequestTimeout) as exc:
-            # One frame that did not come in time (a loaded host, a render slower than the
-            # capture's timeout) is not a dead camera: ask once more, with more patience,
-            # before giving up.
-            self.retries += 1
-            log.warning("%s: measurement failed (%s); asking once more", self.task, exc)
-            f = self.client.measure(
-                not_before_ns=self.done_ns, kinds=kinds, timeout_s=RETRY_TIMEOUT_S
-            )
+        f, again = measure_patiently(self.client, self.task, self.done_ns, kinds)
+        self.retries += again
         now = float(time.time_ns())
         if f.capture_ns < self.done_ns:
             raise ServoError("frame captured before the motion was done")
@@ -100,3 +91,18 @@ class ArmStepper:
     def stages_ms(self) -> list[dict[str, float]]:
         """Per motion, the stage durations in ms."""
         return [stage_times_ms(c) for c in self.cycles]
+
+
+def measure_patiently(
+    client: CellClient, task: str, not_before_ns: int, kinds: tuple[str, ...] = ("hand_tip",)
+) -> tuple[Features, int]:
+    """A measurement on a frame captured after ``not_before_ns``, and how often it was
+    asked again (0 or 1). One frame that did not come in time (a loaded host, a render
+    slower than the capture's timeout) is not a dead camera: it is asked once more, with
+    :data:`RETRY_TIMEOUT_S` of patience, before the error goes up."""
+    try:
+        return client.measure(not_before_ns=not_before_ns, kinds=kinds), 0
+    except (RemoteError, RequestTimeout) as exc:
+        log.warning("%s: measurement failed (%s); asking once more", task, exc)
+        f = client.measure(not_before_ns=not_before_ns, kinds=kinds, timeout_s=RETRY_TIMEOUT_S)
+        return f, 1

@@ -31,6 +31,7 @@ import numpy as np
 
 from protocol.bus import Refusal, RemoteError, RequestTimeout
 from protocol.messages import (
+    FINGER_END_KINDS,
     AcquireTemplatesReply,
     AcquireTemplatesRequest,
     CaptureRequest,
@@ -110,6 +111,13 @@ class FeaturesService(Service):
             points.append(PointFeature(kind=kind, camera=cam, found=r.found, x_px=r.x_px,
                                        y_px=r.y_px, confidence=r.confidence,
                                        reason=r.reason[:4000]))
+            if kind == "hand_tip" and r.found and len(r.finger_ends_px) == 4:
+                # For the stereo consumer's perspective correction (vservo.vs.perspective).
+                for k, end in enumerate(FINGER_END_KINDS):
+                    x, y = r.finger_ends_px[2 * k : 2 * k + 2]
+                    points.append(PointFeature(kind=end, camera=cam, found=True, x_px=x,
+                                               y_px=y, confidence=r.confidence,
+                                               reason="finger end centre, left to right"))
             self.bus.count(f"{kind}_{'found' if r.found else 'missed'}")
         if "sharpness" in kinds and tip is not None and tip.found:
             scalars[f"sharpness_{cam}"] = tip.sharpness

@@ -30,3 +30,10 @@ class PointResult:
     """Hand tip: visible finger length, px."""
     fit_rms_px: float = 0.0
     """Hand tip: RMS residual of the boundary points about their fitted lines, px."""
+    finger_ends_px: tuple[float, ...] = ()
+    """Hand tip: (xa, ya, xb, yb), each finger's end centre (its middle line meets the end
+    line) in the image, the fingers in the order of the pair's ``e`` axis (left to right
+    for fingers pointing down); empty where an outer side is not measured. The hand tip is
+    their image midpoint, which is not the image of their 3D midpoint when the fingers are
+    at different depths: a stereo consumer corrects for it
+    (:func:`vservo.vs.perspective.midpoint_correction_px`)."""

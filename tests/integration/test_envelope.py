@@ -16,18 +16,19 @@ from vservo.lab import envelope as env
 from vservo.lab import section10 as s10
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(600)]
-"""Under a minute on an idle machine (an 8-sample calibration and one trial, wide cameras;
-the benchmark's own default is 45 samples); a few on 2 cores shared by eight."""
+"""Under a minute on an idle machine (an 8-sample calibration and one trial, standard
+cameras; the benchmark's own default is 45 samples and the wide cameras, whose realistic
+stereo pair renders in ~1.6 s here against ~0.4 s); a few on 2 cores shared by eight."""
 
 SEED = 1
-"""Its first pair (wide cameras): pan -22.76 tilt -7.05 focal -3.5 (deg, deg, mm). One pair
-keeps the test's share of ``make test`` small (the 45-sample calibration dominates)."""
+"""Its first pair with the standard cameras (pairs that lose the goal from their view are
+redrawn). One pair keeps the test's share of ``make test`` small."""
 
 
 def test_a_pair_of_the_envelope_on_a_cell(tmp_path) -> None:
     vservo = os.path.join(os.path.dirname(sys.executable), "vservo")
     args = ["experiment", "envelope", "--trials", "1", "--seed", str(SEED), "--samples", "8"]
-    args += ["--variants", "paper", "--no-record", "--runs", str(tmp_path)]
+    args += ["--variants", "paper", "--camera", "standard", "--no-record", "--runs", str(tmp_path)]
     p = subprocess.run(
         [vservo, *args],
         capture_output=True,
@@ -46,12 +47,12 @@ def test_a_pair_of_the_envelope_on_a_cell(tmp_path) -> None:
     assert not (run_dir / "recording.rrd").exists()
     res = json.loads((run_dir / "envelope.json").read_text())
     cfg = res["config"]
-    assert cfg["camera"] == "wide" and cfg["camera_requested"] == "auto"
+    assert cfg["camera"] == "standard" and cfg["camera_requested"] == "standard"
     assert [v["name"] for v in cfg["variants"]] == ["paper"]
     assert cfg["spec"]["stop_mm"] == 1.0 and cfg["spec"]["max_cycles"] == 60
     assert res["calibration"]["samples"] == 8 == cfg["samples"]
     # the pairs run are the pairs drawn for this seed, before anything moved
-    drawn = env.draw_pairs(1, SEED)
+    drawn = env.draw_pairs(1, SEED, "standard")
     assert len(res["pairs"]) == 1
     for pr, want in zip(res["pairs"], drawn.pairs, strict=True):
         d = s10.Disturbance(**pr["disturbance"])

@@ -183,6 +183,35 @@ def experiment_detection(
     raise typer.Exit(0 if all(r.get("meets_targets") for r in res["rows"]) else 1)
 
 
+@experiment_app.command("detection-envelope")
+def experiment_detection_envelope(
+    views: Annotated[int, typer.Option(help="head views: nominal, the issue's, four corners,"
+                                            " then seeded draws over the envelope")] = 12,
+    random_places: Annotated[int, typer.Option(help="random hand places per view (besides"
+                                                     " those aimed at the borders)")] = 6,
+    cameras: Annotated[str, typer.Option(help="camera profiles, comma-separated")] = (
+        "standard,wide"
+    ),
+    seed: Annotated[int, typer.Option(help="seed of the views, places and noise")] = 0,
+    runs: Runs = "runs",
+) -> None:
+    """Hand-tip detection over the head's envelope (issue 10): the head disturbed (pan,
+    tilt, zoom), fingers cut by the image border and seen 20-35 deg off the optical axis,
+    against the true tip projected; exit 1 if a target is missed."""
+    from vservo.lab.detection_views import envelope_markdown, run_envelope_experiment
+
+    profiles = _csv(cameras, str, "--cameras", "names among standard, wide")
+    if not profiles or any(c not in ("standard", "wide") for c in profiles):
+        raise typer.BadParameter(f"--cameras: valid names are standard, wide; got {cameras!r}")
+    if not 1 <= views <= 200 or not 0 <= random_places <= 100:
+        raise typer.BadParameter("--views must be in 1..200 and --random-places in 0..100")
+    run_dir = make_run_dir(runs, "experiment-detection-envelope")
+    res = run_envelope_experiment(run_dir, profiles, views, random_places, seed, console.print)
+    console.print(envelope_markdown(res))
+    console.print(f"results: {run_dir}/detection_envelope.md (.json)")
+    raise typer.Exit(0 if res["meets_targets"] else 1)
+
+
 def _grid3(text: str) -> tuple[int, int, int]:
     vals = _csv(text, int, "--grid", "three integers like 3,5,3")
     if len(vals) != 3 or any(not 1 <= v <= 9 for v in vals):
@@ -334,6 +363,9 @@ def experiment_envelope(
     seed: Annotated[int, typer.Option(help="seed of the disturbances and start places")] = 1,
     samples: Annotated[int, typer.Option(help="calibration samples: 8, 45, 225")] = 45,
     variants: Variants = "both",
+    perspective: Annotated[
+        bool, typer.Option(help="correct the hand tip for the fingers' depth difference")
+    ] = False,
     run: RunOptions = RunOptions(camera="auto"),
 ) -> None:
     """The whole disturbance envelope (issue 10): random pairs over pan -25..+25 deg, tilt
@@ -354,6 +386,7 @@ def experiment_envelope(
         record=run.record,
         render_samples=run.render_samples,
         samples=samples,
+        perspective=perspective,
     )
     try:
         with console.status(f"drawing {trials} pairs and checking them against the cameras ..."):

@@ -48,6 +48,7 @@ __all__ = [
     "detection_markdown",
     "open_detection_cell",
     "run_detection_experiment",
+    "write_json_and_markdown",
 ]
 
 TARGETS = {"detected_pct": 99.0, "median_px": 0.2, "max_px": 1.0}
@@ -283,12 +284,17 @@ def run_detection_experiment(
             c.close()
     results["finished"] = stamp_iso()
     if run_dir is not None:
-        os.makedirs(run_dir, exist_ok=True)
-        with open(os.path.join(run_dir, "detection.json"), "w") as fh:
-            json.dump(results, fh, indent=1)
-        with open(os.path.join(run_dir, "detection.md"), "w") as fh:
-            fh.write(detection_markdown(results))
+        write_json_and_markdown(run_dir, "detection", results, detection_markdown(results))
     return results
+
+
+def write_json_and_markdown(run_dir: str, stem: str, results: dict[str, Any], md: str) -> None:
+    """``<stem>.json`` (``results``) and ``<stem>.md`` (``md``) into ``run_dir``."""
+    os.makedirs(run_dir, exist_ok=True)
+    with open(os.path.join(run_dir, f"{stem}.json"), "w") as fh:
+        json.dump(results, fh, indent=1)
+    with open(os.path.join(run_dir, f"{stem}.md"), "w") as fh:
+        fh.write(md)
 
 
 def _pair(v: Sequence[float] | None) -> str:

@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from vservo.cell import WORKING_SPACE
-from vservo.lab.detection import FOCUS_M, open_detection_cell
+from vservo.lab.detection import FOCUS_M, open_detection_cell, write_json_and_markdown
 from vservo.runtime.rundir import stamp_iso
 
 __all__ = [
@@ -393,11 +393,7 @@ def run_envelope_experiment(
     ]
     results["meets_targets"] = all(row["meets_targets"] for row in results["by_class"])
     if run_dir is not None:
-        os.makedirs(run_dir, exist_ok=True)
-        with open(os.path.join(run_dir, "detection_envelope.json"), "w") as fh:
-            json.dump(results, fh, indent=1)
-        with open(os.path.join(run_dir, "detection_envelope.md"), "w") as fh:
-            fh.write(envelope_markdown(results))
+        write_json_and_markdown(run_dir, "detection_envelope", results, envelope_markdown(results))
     return results
 
 

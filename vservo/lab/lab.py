@@ -6,6 +6,7 @@ controller's jobs, the head driver and this scene control.
 
 from __future__ import annotations
 
+import logging
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -13,12 +14,14 @@ from contextlib import contextmanager
 import numpy as np
 from rich.console import Console
 
-from protocol.bus import Bus, BusConfig
+from protocol.bus import Bus, BusConfig, RemoteError, RequestTimeout
 from protocol.keys import CellKeys
 from protocol.messages import SimControl, vec3
 from vservo.lab.truth import TruthHistory
 from vservo.launch.launcher import CellLauncher
 from vservo.runtime.client import CellClient
+
+log = logging.getLogger("vservo.lab")
 
 __all__ = ["Lab", "lab"]
 
@@ -42,7 +45,14 @@ class Lab:
         (the next on takes a new one)."""
         if p_base_m is not None:
             self._show(None)
-            self.client.spot_reference(not_before_ns=time.time_ns())
+            t0 = time.time_ns()
+            try:
+                self.client.spot_reference(not_before_ns=t0)
+            except (RemoteError, RequestTimeout) as exc:
+                # A frame later than its timeout on a loaded host (a wide realistic pair
+                # renders in ~1.6 s on 2 cores): one hour-long run must not end on it.
+                log.warning("spot-off reference: %s; asking once more", exc)
+                self.client.spot_reference(not_before_ns=t0, timeout_s=20.0)
         self._show(p_base_m)
 
     def _show(self, p_base_m: np.ndarray | None) -> None:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from protocol.messages import Features
+from protocol.messages import FINGER_END_KINDS, Features
 from vservo.errors import ServoError
 
 __all__ = ["spot_px", "stereo_spot_px", "stereo_tip_px", "tip_px"]
@@ -24,6 +24,15 @@ def tip_px(f: Features, cam: int, min_conf: float) -> np.ndarray:
             f"hand tip in camera {cam} has confidence {p.confidence:.2f} < {min_conf:.2f}"
         )
     return np.array([p.x_px, p.y_px])
+
+
+def finger_ends_px(f: Features, cam: int) -> np.ndarray | None:
+    """(2, 2) the finger ends [[xa, ya], [xb, yb]] in camera ``cam``'s image, px (the
+    features service sends them with a hand tip found), or None when not sent."""
+    ends = [f.get(kind, cam) for kind in FINGER_END_KINDS]
+    if any(p is None or not p.found for p in ends):
+        return None
+    return np.array([[p.x_px, p.y_px] for p in ends if p is not None])
 
 
 def spot_px(f: Features, cam: int) -> np.ndarray:

@@ -18,6 +18,7 @@ import numpy as np
 from protocol.messages import Features
 from services.controller.jobs.context import JobContext, TipSample
 from services.controller.jobs.params import Params
+from services.controller.stepper import measure_patiently
 from vservo.errors import ServoError
 
 __all__ = ["collect_samples", "run_sample_job", "tip_detection"]
@@ -56,7 +57,7 @@ def collect_samples(ctx: JobContext, places: np.ndarray, task: str) -> list[TipS
         reply = ctx.client.move_to(p)
         if reply.arm is None or reply.done_ns == 0:
             raise ServoError(f"place {i}: the arm gave no settled state")
-        feats = ctx.client.measure(not_before_ns=reply.done_ns)
+        feats, _ = measure_patiently(ctx.client, task, reply.done_ns)
         if feats.capture_ns < reply.done_ns:
             # The features service promises this; a violation would corrupt calibration.
             raise ServoError(

@@ -65,7 +65,9 @@ def job_servo_spot(ctx: JobContext, params: Params) -> tuple[str, Params]:
     """Section 10: servo the hand tip onto the light spot with the stacked Jacobian.
 
     Parameters: ``calibration`` (file), ``goal_each_cycle`` (Q* measured in every frame
-    rather than once at the start), ``s``, ``eta`` (px, on ``||Q* - Q||``), ``eta_mm``
+    rather than once at the start), ``perspective`` (each hand tip corrected for the
+    fingers' depth difference, :mod:`vservo.vs.perspective`; default off), ``s``, ``eta``
+    (px, on ``||Q* - Q||``), ``eta_mm``
     (> 0: also stop once ``||J^+ (Q* - Q)||``, the distance left by the Jacobian's account,
     is below it: status "stopped", a success; with ``stall_ratio`` r > 0 only once the image
     error has also stopped falling, ``||Q*-Q||_t > r ||Q*-Q||_t-1``), ``max_cycles``;
@@ -92,6 +94,7 @@ def job_servo_spot(ctx: JobContext, params: Params) -> tuple[str, Params]:
     eta_m = float_param(params, "eta_mm", 0.0, 0.0, 100.0) * 1e-3
     stall = float_param(params, "stall_ratio", 0.0, 0.0, 1.0)
     goal_each_cycle = bool_param(params, "goal_each_cycle", True)
+    perspective = bool_param(params, "perspective", False)
     broyden, adaptive = servo_options(params, s)
     if fixed:
         eta, eta_m, max_cycles = 0.0, 0.0, fixed
@@ -103,7 +106,8 @@ def job_servo_spot(ctx: JobContext, params: Params) -> tuple[str, Params]:
         )
     arm = ArmStepper(ctx.client, "servo_spot", settle=True)
     sensor = StereoSensor(
-        arm, (cal.M1, cal.M2), sensor_limits(params, ctx.min_confidence), goal_each_cycle
+        arm, (cal.M1, cal.M2), sensor_limits(params, ctx.min_confidence), goal_each_cycle,
+        perspective,
     )
     q_star = sensor.find_goal()
     task = stereo_point_task(

@@ -29,13 +29,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from protocol.messages import Features
-from services.controller.jobs.detections import spot_px, tip_px
+from services.controller.jobs.detections import finger_ends_px, spot_px, tip_px
 from services.controller.jobs.params import Params, float_param, int_param
 from services.controller.stepper import ArmStepper
 from vservo.cell import WORKING_SPACE
 from vservo.errors import ServoError
 from vservo.vs import Measurement, jacobian
 from vservo.vs.arrays import FloatArray
+from vservo.vs.perspective import midpoint_correction_px
 from vservo.vs.tracking import PointTrack, stereo_residual_px
 
 __all__ = ["SensorLimits", "StereoSensor", "sensor_limits"]
@@ -90,6 +91,9 @@ class StereoSensor:
     Ms: tuple[FloatArray, FloatArray]
     limits: SensorLimits = field(default_factory=SensorLimits)
     goal_each_cycle: bool = True
+    perspective: bool = False
+    """Correct each hand tip for the fingers' depth difference (:meth:`_perspective`); off
+    by default: it removes the bias in-process but not in the servo yet (issue 10's note)."""
 
     def __post_init__(self) -> None:
         self.tip = PointTrack(self.Ms, moves_with_hand=True)
@@ -100,6 +104,10 @@ class StereoSensor:
         """The moves (m) made at the start to uncover the goal."""
         self.residuals_px: list[float] = []
         """Every measured hand tip's stereo residual (px), for the record."""
+        self.perspective_px: list[float] = []
+        """The largest perspective correction (px) of each corrected hand tip."""
+        self.perspective_skipped = 0
+        """Hand tips measured without it (no finger ends sent, or none that matched)."""
         self._lost_run = 0
         self._first: Features | None = None
 
@@ -181,6 +189,8 @@ class StereoSensor:
             )
         except ServoError as exc:
             return None, str(exc)
+        if self.perspective:
+            q = self._perspective(f, q)
         r = stereo_residual_px(self.Ms, q)
         if not r <= self.limits.max_residual_px:
             return None, (
@@ -188,6 +198,21 @@ class StereoSensor:
                 f"{self.limits.max_residual_px:g} px): a wrong edge in one image"
             )
         return q, ""
+
+    def _perspective(self, f: Features, q: np.ndarray) -> np.ndarray:
+        """Q moved from the finger ends' image midpoints to the images of their 3D midpoint
+        (:mod:`vservo.vs.perspective`); unchanged when the ends were not sent or do not
+        triangulate into a correction of a perspective's size."""
+        e0, e1 = finger_ends_px(f, 0), finger_ends_px(f, 1)
+        if e0 is None or e1 is None:
+            self.perspective_skipped += 1
+            return q
+        corr = midpoint_correction_px(self.Ms, [e0, e1])
+        if corr is None:
+            self.perspective_skipped += 1
+            return q
+        self.perspective_px.append(float(np.abs(corr).max()))
+        return q + corr.reshape(4)
 
     def _believable(self, q: np.ndarray) -> tuple[bool, str]:
         state = self.arm.p_base_m
@@ -206,9 +231,9 @@ class StereoSensor:
         if q is not None:
             ok, why = self._believable(q)
             if not ok:
-                q = self._second_look(kinds, q, why)
+                q, f = self._second_look(kinds, q, f)
         else:
-            q = self._second_look(kinds, None, why)
+            q, f = self._second_look(kinds, None, f)
         if q is None:
             return self._predicted(f, cycle, why)
         self._lost_run = 0
@@ -220,20 +245,21 @@ class StereoSensor:
         )
 
     def _second_look(
-        self, kinds: tuple[str, ...], first: np.ndarray | None, why: str
-    ) -> np.ndarray | None:
-        """A new frame: its hand tip if it convinces (or repeats the first to 2 px)."""
+        self, kinds: tuple[str, ...], first: np.ndarray | None, f1: Features
+    ) -> tuple[np.ndarray | None, Features]:
+        """A new frame: its hand tip if it convinces (or repeats the first to 2 px), with
+        the frame the cycle then stands for (its stamps); else None and the first frame."""
         self.remeasured += 1
         f2 = self.arm.measure(kinds)
         q2, _ = self._tip_in(f2)
         if q2 is None:
-            return None
+            return None, f1
         if first is not None and float(np.max(np.abs(q2 - first))) <= 2.0:
             # The same place twice: the motion was not what M predicted (a stale M), the
             # detection is real.
-            return q2
+            return q2, f2
         ok, _ = self._believable(q2)
-        return q2 if ok else None
+        return (q2, f2) if ok else (None, f1)
 
     def _predicted(self, f: Features, cycle: int, why: str) -> Measurement:
         self.tip.miss(why)
@@ -284,6 +310,10 @@ class StereoSensor:
                 float(np.median(self.residuals_px)) if self.residuals_px else None
             ),
             "tip_residual_px_max": float(max(self.residuals_px)) if self.residuals_px else None,
+            "perspective": self.perspective,
+            "perspective_corrected": len(self.perspective_px),
+            "perspective_skipped": self.perspective_skipped,
+            "perspective_px_max": max(self.perspective_px) if self.perspective_px else None,
             "limits": {k: getattr(self.limits, k) for k in self.limits.__dataclass_fields__},
         }
 

@@ -35,12 +35,15 @@ Image coordinates: x right, y down, (0, 0) the centre of the top-left pixel.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 import services.features.handtip.boundaries as boundaries
 from services.features.handtip.blobs import Blob, border_sides, find_blobs, named
-from services.features.handtip.pairing import Pair, candidate_pairs, orient
+from services.features.handtip.pairing import Frame, Pair, candidate_pairs, orient
 from services.features.handtip.params import HandTipParams
+from services.features.handtip.profiles import LineFit
 from services.features.handtip.template import (
     TemplateError,
     TipTemplate,
@@ -187,7 +190,8 @@ class HandTipDetector:
         rms = float(np.sqrt(sum(f.n * f.rms**2 for f in fits) / max(n_in, 1)))
         support = n_in / max(sum(f.tried for f in fits), 1)
         length = pair.length
-        extra = dict(
+        extra: dict[str, Any] = dict(
+            finger_ends_px=_finger_ends(fr, sides, end, s_tip),
             direction_rad=float(np.arctan2(d_axis[1], d_axis[0])),
             finger_width_px=float(width),
             gap_px=float(gap),
@@ -230,6 +234,23 @@ class HandTipDetector:
 
 
 # ---------------------------------------------------------------------- helpers
+
+
+def _finger_ends(fr: Frame, sides: dict[str, LineFit | None], end: LineFit, s0: float
+                 ) -> tuple[float, ...]:  # fmt: skip
+    """(xa, ya, xb, yb): where each finger's middle line meets the end line s = c t + g
+    (empty when a finger's outer side was not measured)."""
+    out: list[float] = []
+    for out_k, in_k in (("a_out", "a_in"), ("b_out", "b_in")):
+        o, i = sides[out_k], sides[in_k]
+        if o is None or i is None:
+            return ()
+        s = s0
+        for _ in range(2):  # the end line is nearly across the fingers: converges at once
+            t = 0.5 * (float(o.at(s)) + float(i.at(s)))
+            s = end.a * t + end.b
+        out.extend(float(v) for v in fr.xy(s, t))
+    return tuple(out)
 
 
 def _scale_for(width_px: float) -> int:

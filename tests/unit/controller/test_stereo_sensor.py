@@ -40,6 +40,8 @@ class RealisticFake(FakeCell):
     wrong_frames: dict[int, tuple[int, float, float]] = field(default_factory=dict)
     """Measurement -> (camera, dx, dy): the tip found off by (dx, dy) px in that frame."""
     n_measure: int = 0
+    captures: list[int] = field(default_factory=list)
+    """Each measurement's capture stamp, in order."""
 
     def _hidden(self, cam: int) -> bool:
         if cam not in self.hide_in or self.spot_base_m is None:
@@ -54,6 +56,7 @@ class RealisticFake(FakeCell):
                 ) -> Features:  # fmt: skip
         f = super().measure(not_before_ns, kinds, timeout_s)
         i, self.n_measure = self.n_measure, self.n_measure + 1
+        self.captures.append(f.capture_ns)
         out = []
         for p in f.points:
             if p.kind == "light_spot" and p.found and self._hidden(p.camera):
@@ -195,6 +198,9 @@ def test_a_wrong_edge_in_one_frame_does_not_drive_the_arm(cal_path, tmp_path) ->
     q1 = np.array(rec["cycles"][1]["q"])
     true_q1 = np.concatenate([project(M, rec["cycles"][1]["state"]) for M in cell.cameras])
     assert np.abs(q1 - true_q1).max() < 1e-6
+    # ... and so are its stamps (measurement 1 was the first look, 2 the second).
+    assert cell.captures[1] != cell.captures[2]
+    assert rec["cycles"][1]["stamps"]["capture_ns"] == cell.captures[2]
 
 
 def test_the_stereo_residual_and_the_prediction() -> None:

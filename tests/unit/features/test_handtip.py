@@ -121,3 +121,19 @@ def test_realistic_cell_with_end_faces(realistic_shots: list[Shot]) -> None:
     face_mm = 1e3 * realistic_config().finger_end_face_m
     det = HandTipDetector(replace(HandTipParams(), end_face_depth_mm=face_mm))
     check(C.plain(realistic_shots), det)
+
+
+def test_finger_ends_are_the_fingers_end_centres(grid_shots: list[Shot]) -> None:
+    """Each finger's end centre, left to right for fingers pointing down, one finger width +
+    gap apart; on knife edges their image midpoint is the hand tip (the stereo consumer's
+    perspective correction starts from it), with an end face the tip moves and they do not."""
+    for shot in grid_shots[::9]:
+        r = HandTipDetector().detect(shot.img)
+        assert r.found and len(r.finger_ends_px) == 4, r
+        a, b = np.reshape(r.finger_ends_px, (2, 2))
+        assert a[0] < b[0], r.finger_ends_px
+        assert np.linalg.norm(b - a) == pytest.approx(r.gap_px + r.finger_width_px, abs=1.0)
+        np.testing.assert_allclose((a + b) / 2, [r.x_px, r.y_px], atol=0.02)
+        f = HandTipDetector(replace(HandTipParams(), end_face_depth_mm=3.0)).detect(shot.img)
+        np.testing.assert_allclose(f.finger_ends_px, r.finger_ends_px, atol=1e-9)
+        assert np.hypot(f.x_px - r.x_px, f.y_px - r.y_px) > 0.1

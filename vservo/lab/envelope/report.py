@@ -4,8 +4,6 @@ draws refused) and ``envelope.png`` (:mod:`.plot`), and the targets on the conso
 
 from __future__ import annotations
 
-import os
-import shutil
 from typing import Any
 
 import numpy as np
@@ -14,7 +12,7 @@ from rich.table import Table
 
 from vservo.lab.envelope.outcome import FAILURE_CLASSES, failure_text
 from vservo.lab.envelope.plot import plot_map
-from vservo.lab.section10.report import save_json
+from vservo.lab.section10.report import write_run_files
 
 __all__ = ["WORST_PAIRS", "markdown", "print_targets", "targets_met", "write_outputs"]
 
@@ -71,7 +69,9 @@ def _config_text(res: dict[str, Any]) -> str:
         f" {cfg['render_samples']} samples per pixel, {noise}, realism:"
         f" {', '.join(realism) if realism else 'off (idealised cell)'}. Servo: s = {sp['s']:g},"
         f" eta = {sp['eta']:g} px, eta_mm = {sp['eta_mm']:g} mm, stall ratio"
-        f" {sp['stall_ratio']:g}, at most {sp['max_cycles']} cycles; the stop: the world error"
+        f" {sp['stall_ratio']:g}, at most {sp['max_cycles']} cycles, the hand tip"
+        f" {'corrected' if sp.get('perspective', False) else 'not corrected'} for the fingers'"
+        " depth difference; the stop: the world error"
         f" under {sp['stop_mm']:g} mm in each coordinate. A trial succeeds when it reached the"
         f" stop and the controller's own end error is <= {cfg['success_mm']:g} mm in each"
         " coordinate. Errors |true hand tip - goal| in mm, (dX, dY, dZ)."
@@ -158,18 +158,7 @@ def _refused_lines(res: dict[str, Any]) -> list[str]:
 def write_outputs(res: dict[str, Any], run_dir: str, docs_dir: str | None = None) -> list[str]:
     """``envelope.json``, ``.md`` and ``.png`` into ``run_dir`` (the markdown and the PNG
     also into ``docs_dir``); their paths."""
-    name = res["experiment"]
-    save_json(res, run_dir, name)
-    md = os.path.join(run_dir, f"{name}.md")
-    with open(md, "w") as fh:
-        fh.write(markdown(res))
-    png = os.path.join(run_dir, f"{name}.png")
-    plot_map(res, png)
-    if docs_dir:
-        os.makedirs(docs_dir, exist_ok=True)
-        for p in (md, png):
-            shutil.copy(p, os.path.join(docs_dir, os.path.basename(p)))
-    return [os.path.join(run_dir, f"{name}.json"), md, png]
+    return write_run_files(res, run_dir, docs_dir, markdown, [("", plot_map)])
 
 
 def targets_met(res: dict[str, Any]) -> bool:

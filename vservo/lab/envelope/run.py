@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import os
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 from rich.console import Console
@@ -69,6 +69,13 @@ class EnvelopeConfig:
     render_samples: int = 4
     samples: int = CALIBRATION_SAMPLES
     """Calibration samples (8, 45, 225); the benchmark's figures are with 45."""
+    perspective: bool = False
+    """The hand tip's perspective correction (:attr:`ServoSpec.perspective`)."""
+
+    @property
+    def spec(self) -> ServoSpec:
+        """:data:`SPEC` with this run's perspective setting."""
+        return replace(SPEC, perspective=self.perspective)
 
     def bench_config(self) -> BenchConfig:
         """The same settings as Section 10's, for its validation and its Bench."""
@@ -92,8 +99,8 @@ def plan_envelope(cfg: EnvelopeConfig) -> Draw:
         raise Section10Error(f"--camera must be standard, wide or auto, got {cfg.camera!r}")
     bc = cfg.bench_config()
     validate([], bc)
-    draw = draw_pairs(cfg.trials, cfg.seed, cfg.camera, cfg.samples, SPEC)
-    validate([row_of(p.disturbance, cfg.samples, SPEC) for p in draw.pairs], bc)
+    draw = draw_pairs(cfg.trials, cfg.seed, cfg.camera, cfg.samples, cfg.spec)
+    validate([row_of(p.disturbance, cfg.samples, cfg.spec) for p in draw.pairs], bc)
     return draw
 
 
@@ -120,7 +127,7 @@ def run_envelope(
             "camera_requested": cfg.camera,
             "variants": [asdict(v) | {"label": v.label} for v in cfg.variants],
             "samples": cfg.samples,
-            "spec": asdict(SPEC),
+            "spec": asdict(cfg.spec),
             "success_mm": SUCCESS_MM,
             "envelope": {
                 "pan_deg": PAN_RANGE_DEG,
@@ -195,7 +202,7 @@ def _run_pair(
         bench.show_goal(GOAL_BASE_M)
         for v in cfg.variants:
             tag = f"p{pair.index:03d}-{v.name}"
-            tr = bench.trial(cal, SPEC, v, pair.start_base_m, tag, GOAL_BASE_M)
+            tr = bench.trial(cal, cfg.spec, v, pair.start_base_m, tag, GOAL_BASE_M)
             tr["envelope_success"] = envelope_success(tr)
             tr["failure_class"] = classify(tr)
             out["variants"][v.name] = tr

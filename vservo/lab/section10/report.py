@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -23,6 +23,7 @@ __all__ = [
     "save_json",
     "tri_text",
     "write_outputs",
+    "write_run_files",
 ]
 
 
@@ -252,25 +253,39 @@ def save_json(res: dict[str, Any], run_dir: str, name: str) -> None:
         json.dump(res, fh, indent=1)
 
 
-def write_outputs(res: dict[str, Any], run_dir: str, docs_dir: str | None = None) -> list[str]:
-    """JSON, markdown and PNG into ``run_dir`` (and the PNG and markdown to ``docs_dir``);
-    a goal other than the centre adds ``<name>_goals.png`` (final error vs goal place)."""
+def write_run_files(
+    res: dict[str, Any],
+    run_dir: str,
+    docs_dir: str | None,
+    markdown_fn: Callable[[dict[str, Any]], str],
+    plots: Sequence[tuple[str, Callable[[dict[str, Any], str], None]]],
+) -> list[str]:
+    """``<name>.json``, ``<name>.md`` (``markdown_fn``) and one PNG per ``(suffix, plot)``
+    (``<name><suffix>.png``) into ``run_dir``, the markdown and PNGs also into ``docs_dir``;
+    their paths (JSON, markdown, PNGs). ``name`` = ``res["experiment"]``."""
     name = res["experiment"]
     save_json(res, run_dir, name)
     md = os.path.join(run_dir, f"{name}.md")
     with open(md, "w") as fh:
-        fh.write(markdown(res))
-    png = os.path.join(run_dir, f"{name}.png")
-    plot(res, png)
-    out = [os.path.join(run_dir, f"{name}.json"), md, png]
-    if goals_vary(res):
-        out.append(os.path.join(run_dir, f"{name}_goals.png"))
-        plot_goals(res, out[-1])
+        fh.write(markdown_fn(res))
+    out = [os.path.join(run_dir, f"{name}.json"), md]
+    for suffix, plot_fn in plots:
+        out.append(os.path.join(run_dir, f"{name}{suffix}.png"))
+        plot_fn(res, out[-1])
     if docs_dir:
         os.makedirs(docs_dir, exist_ok=True)
-        for p in (md, *out[2:]):
+        for p in out[1:]:
             shutil.copy(p, os.path.join(docs_dir, os.path.basename(p)))
     return out
+
+
+def write_outputs(res: dict[str, Any], run_dir: str, docs_dir: str | None = None) -> list[str]:
+    """JSON, markdown and PNG into ``run_dir`` (and the PNG and markdown to ``docs_dir``);
+    a goal other than the centre adds ``<name>_goals.png`` (final error vs goal place)."""
+    plots: list[tuple[str, Callable[[dict[str, Any], str], None]]] = [("", plot)]
+    if goals_vary(res):
+        plots.append(("_goals", plot_goals))
+    return write_run_files(res, run_dir, docs_dir, markdown, plots)
 
 
 def print_table(console: Console, res: dict[str, Any]) -> None:
