@@ -19,8 +19,11 @@ demo: $(STAMP)
 up: $(STAMP)
 	$(BIN)/vservo up
 
+# The unit tests in two processes (they are in-process and independent: 170 s -> 75 s on
+# 2 cores), then the integration tests one at a time (real processes that must not starve).
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -rs
+	@rc=0; $(BIN)/python -m pytest -q -rs -n 2 tests/unit || rc=$$?; \
+	$(BIN)/python -m pytest -q -rs tests/integration || rc=$$?; exit $$rc
 
 unit: $(STAMP)
 	$(BIN)/python -m pytest -q tests/unit

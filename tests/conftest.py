@@ -150,3 +150,24 @@ def cell() -> Iterator[CellHandle]:
 def _one_cell_at_a_time(request: pytest.FixtureRequest) -> None:
     if "cell" not in request.fixturenames:
         SHARED.stop()
+
+
+@pytest.fixture(scope="session")
+def calibrated(cell: CellHandle, tmp_path_factory: pytest.TempPathFactory) -> tuple[str, dict]:
+    """The shared cell calibrated once with the 8 corners (the cheapest set), with axes and
+    the field of sharp view, and its announcement checked; reused by every test on the
+    shared cell that needs a calibration (a restarted shared cell is the same cell)."""
+    from protocol.messages import Calibrated
+    from vservo.runtime.feed import Latest
+
+    d = tmp_path_factory.mktemp("cal")
+    path = str(d / "cal8.json")
+    seen: Latest[Calibrated] = Latest("calibrated")
+    cell.bus.subscribe(cell.keys.calibration, Calibrated, seen.put)
+    reply = cell.client.job(
+        "calibrate", {"samples": 8, "output": path, "sharp_steps": 9}, run_dir=str(d)
+    )
+    assert reply.ok, reply.message
+    announced = seen.wait_for(lambda m: True, 5.0)
+    assert announced.path == os.path.abspath(path) and len(announced.samples_base_m) == 8
+    return path, dict(reply.summary)

@@ -10,31 +10,13 @@ import re
 import numpy as np
 import pytest
 
-from protocol.messages import Calibrated
 from tests.conftest import CellHandle
 from vservo import calib
 from vservo.cell import WORKING_SPACE
 from vservo.lab.calibration_exp import evaluate_calibration, servo_to_spot
 from vservo.lab.lab import Lab
-from vservo.runtime.feed import Latest
 
 pytestmark = pytest.mark.integration
-
-
-@pytest.fixture(scope="module")
-def calibrated(cell: CellHandle, tmp_path_factory) -> tuple[str, dict]:
-    """Calibrate once with the 8 corners (the cheapest set) and reuse it."""
-    d = tmp_path_factory.mktemp("cal")
-    path = str(d / "cal8.json")
-    seen: Latest[Calibrated] = Latest("calibrated")
-    cell.bus.subscribe(cell.keys.calibration, Calibrated, seen.put)
-    reply = cell.client.job(
-        "calibrate", {"samples": 8, "output": path, "sharp_steps": 9}, run_dir=str(d)
-    )
-    assert reply.ok, reply.message
-    announced = seen.wait_for(lambda m: True, 5.0)
-    assert announced.path == os.path.abspath(path) and len(announced.samples_base_m) == 8
-    return path, dict(reply.summary)
 
 
 CENTRE_TOLERANCE_MM = 12.0
@@ -108,7 +90,7 @@ def _digest(path: str) -> str:
             r"only 4 of 4 places gave the hand tip in both images; need at least 6",
         ),
         (
-            {"nx": 1, "ny": 3, "nz": 3},
+            {"nx": 1, "ny": 2, "nz": 3},  # 6 places (the minimum), all on one plane
             r"degenerate calibration set: the 3D samples are coplanar .*add samples off the"
             r" plane",
         ),

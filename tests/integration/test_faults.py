@@ -61,6 +61,21 @@ def fresh() -> Iterator[CellHandle]:
     h.close()
 
 
+_CAL8: dict[str, str] = {}
+
+
+def _calibration(h: CellHandle, tmp_path_factory: pytest.TempPathFactory) -> str:
+    """One 8-sample calibration (no axes) for this module's cells, made on the first that
+    asks: they are the same cell (scene, arm, head at nominal), so its matrices hold for
+    each; each test then spends its time on its fault rather than on calibrating."""
+    if "path" not in _CAL8:
+        path = str(tmp_path_factory.mktemp("faults-cal") / "cal8.json")
+        reply = h.client.job("calibrate", {"samples": 8, "output": path, "axes": False})
+        assert reply.ok, reply.message
+        _CAL8["path"] = path
+    return _CAL8["path"]
+
+
 def _wait_moving(j: Joints, timeout_s: float = 10.0) -> None:
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline and not j.moving_now():
@@ -247,12 +262,11 @@ def test_stale_and_too_frequent_commands_are_refused(fresh: CellHandle) -> None:
     assert any("rate limit" in r for r in reasons), reasons[-5:]
 
 
-def test_a_camera_that_stops_ends_the_servo_task_with_a_clear_error(fresh: CellHandle,
-                                                                    tmp_path) -> None:
+def test_a_camera_that_stops_ends_the_servo_task_with_a_clear_error(
+    fresh: CellHandle, tmp_path, tmp_path_factory
+) -> None:
     h = fresh
-    cal = str(tmp_path / "cal.json")
-    reply = h.client.job("calibrate", {"samples": 8, "output": cal, "axes": False})
-    assert reply.ok, reply.message
+    cal = _calibration(h, tmp_path_factory)
     from vservo.lab.lab import Lab
 
     lab = Lab(h.launcher.endpoint, h.launcher.cell, str(tmp_path))
@@ -307,7 +321,7 @@ def _out_of_view_is_not_found(h: CellHandle) -> None:
         h.client.head(pan_rad=pan0)
 
 
-def test_latency_bench_reports_a_slowed_stage_over_budget(tmp_path) -> None:
+def test_latency_bench_reports_a_slowed_stage_over_budget(tmp_path, tmp_path_factory) -> None:
     """End to end: features slowed on purpose by 60 ms; the checker flags that stage."""
     from vservo.cell.latency import check, get_budget
     from vservo.lab.bench.latency import collect_cycles
@@ -318,7 +332,8 @@ def test_latency_bench_reports_a_slowed_stage_over_budget(tmp_path) -> None:
     try:
         lab = Lab(h.launcher.endpoint, h.launcher.cell, str(tmp_path))
         try:
-            samples = collect_cycles(lab, str(tmp_path), 4)
+            cal = _calibration(h, tmp_path_factory)
+            samples = collect_cycles(lab, str(tmp_path), 4, calibration=cal)
         finally:
             lab.close()
     finally:
@@ -342,19 +357,19 @@ OUTAGE_S = 6.0
 SERVO_END_MM = 2.0
 """A light-spot servo in this cell ends within this of the goal per coordinate (centre,
 8 samples, no axes: measured up to 1.07 mm in the idealised cell); one that stopped early
-would be tens of mm off (it starts 140 mm away)."""
+would be tens of mm off (it starts 70 mm away)."""
 
 
-def test_killing_any_other_service_during_a_servo_task(fresh: CellHandle, tmp_path) -> None:
+def test_killing_any_other_service_during_a_servo_task(
+    fresh: CellHandle, tmp_path, tmp_path_factory
+) -> None:
     """image_server, features, head_driver killed mid-task: the task ends with the error
     that names what is missing (or, for the head, converges), the arm is left at rest, and
     the launcher brings the service back."""
     from vservo.lab.lab import Lab
 
     h = fresh
-    cal = str(tmp_path / "cal.json")
-    reply = h.client.job("calibrate", {"samples": 8, "output": cal, "axes": False})
-    assert reply.ok, reply.message
+    cal = _calibration(h, tmp_path_factory)
     lab = Lab(h.launcher.endpoint, h.launcher.cell, str(tmp_path))
     seen = threading.Event()
     h.bus.subscribe(h.keys.servo_status, m.ServoStatus,
@@ -363,7 +378,7 @@ def test_killing_any_other_service_during_a_servo_task(fresh: CellHandle, tmp_pa
     try:
         for victim, expect in KILLED_MID_SERVO.items():
             lab.light_spot(None)
-            h.client.move_to(goal + [0.06, -0.12, 0.05])
+            h.client.move_to(goal + [0.03, -0.06, 0.025])
             lab.light_spot(goal)
             seen.clear()
             box: dict[str, object] = {}

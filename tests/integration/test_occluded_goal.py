@@ -27,11 +27,13 @@ END_ERROR_MM = 1.0
 """The servo's end against truth per coordinate (issue 10's target for every success)."""
 
 
-def test_a_goal_hidden_at_the_start_is_uncovered_and_reached(cell: CellHandle, tmp_path) -> None:
+def test_a_goal_hidden_at_the_start_is_uncovered_and_reached(
+    cell: CellHandle, calibrated: tuple[str, dict], tmp_path
+) -> None:
     lb = Lab(cell.launcher.endpoint, cell.launcher.cell, str(tmp_path))
     try:
         bench = Bench(lb, str(tmp_path), Console(quiet=True))
-        cal = bench.calibrate(8)["path"]
+        cal = calibrated[0]  # the shared cell's 8-sample calibration
         spec = s10.ServoSpec(s=0.5, stop_mm=4.0, max_cycles=40)
         tr = bench.trial(cal, spec, s10.PAPER, HIDING_START_M, "hidden", s10.GOAL_BASE_M)
         bench.show_goal(None)

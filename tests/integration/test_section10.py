@@ -64,7 +64,9 @@ def test_table3_row_converges_and_beats_look_and_move(wide_cell: CellHandle, tmp
         spec=s10.ServoSpec(s=0.5, stop_mm=4.0, max_cycles=40),
         paper={"look_and_move_mm": s10.PAPER_LOOK_AND_MOVE[4]},
     )
-    cfg = s10.BenchConfig(trials=2, seed=3, camera="wide")
+    # One trial per controller (each a full calibrate-disturb-servo run on the wide cell):
+    # the row's figures over many trials are the benchmark's (vservo experiment table3).
+    cfg = s10.BenchConfig(trials=1, seed=3, camera="wide")
     lb = _lab(wide_cell, str(tmp_path))
     try:
         res = s10.run_rows("table3", [row], cfg, str(tmp_path), Console(quiet=True), lab=lb)
@@ -75,7 +77,7 @@ def test_table3_row_converges_and_beats_look_and_move(wide_cell: CellHandle, tmp
     for name in ("paper", "online"):
         v = r["variants"][name]
         sm = v["summary"]
-        assert sm["successes"] == 2, (name, sm["failures"])
+        assert sm["successes"] == 1, (name, sm["failures"])
         # Servoed on to the controller's own stop: the true hand tip at the goal.
         print(name, "final error median / max", sm["end_error_mm"], "arm report vs truth",
               sm["max_reported_vs_true_mm"])

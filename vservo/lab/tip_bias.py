@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import os
 from collections.abc import Sequence
 from typing import Any
@@ -75,9 +76,12 @@ def _calibrate(cell: Any) -> list[np.ndarray]:
     return [estimate_projection(np.array(P), np.array(pk)).M for pk in p]
 
 
-def _place_records(cell: Any, Ms: list[np.ndarray], n_places: int, rng: np.random.Generator
-                   ) -> list[dict[str, Any]]:  # fmt: skip
-    """Both biases (mm) at ``n_places`` hand places near the goal in the current view."""
+def _place_records(cell: Any, Ms: list[np.ndarray], n_places: int, rng: np.random.Generator,
+                   nominal_arm: bool = True) -> list[dict[str, Any]]:  # fmt: skip
+    """Both biases (mm) at ``n_places`` hand places near the goal in the current view. With
+    ``nominal_arm`` the joints are those the arm's control unit commands for the place (its
+    nominal model's IK, fingers down by that model), on the real arm, as in the servo; else
+    the real arm's own IK (fingers exactly down)."""
     import mujoco
 
     from services.features.cameras import spot_params
@@ -100,9 +104,9 @@ def _place_records(cell: Any, Ms: list[np.ndarray], n_places: int, rng: np.rando
     ph.set_light_spot(goal)
     head = _head_state(ph)
     out: list[dict[str, Any]] = []
+    kin = ph.nominal_kinematics if nominal_arm else ph.kinematics
     for _ in range(n_places):
-        res = ph.kinematics.ik(goal + rng.uniform(-NEAR_GOAL_M, NEAR_GOAL_M, 3), R_DOWN, q,
-                               max_iter=300)  # fmt: skip
+        res = kin.ik(goal + rng.uniform(-NEAR_GOAL_M, NEAR_GOAL_M, 3), R_DOWN, q, max_iter=300)
         q = np.asarray(res.q)
         ph.set_arm_q(q)
         mujoco.mj_forward(ph.model, ph.data)
@@ -151,8 +155,11 @@ def summary(records: list[dict[str, Any]], key: str) -> dict[str, Any]:
             "over_1mm_x_pct": round(100.0 * float((b[:, 0] > 1.0).mean()), 1)}  # fmt: skip
 
 
-def run(n_views: int, n_places: int, seed: int = 1, log: Any = print) -> dict[str, Any]:
-    """Both biases over the first ``n_views`` envelope pairs of ``seed``."""
+def run(n_views: int, n_places: int, seed: int = 1, log: Any = None, nominal_arm: bool = True
+        ) -> dict[str, Any]:  # fmt: skip
+    """Both biases over the first ``n_views`` envelope pairs of ``seed``; ``log`` gets a
+    line per place (default: printed as it comes)."""
+    log = log or functools.partial(print, flush=True)
     from sim_robot.scene import SceneConfig, camera_profile
     from vservo.lab import envelope as env
     from vservo.lab.detection import open_detection_cell
@@ -168,7 +175,7 @@ def run(n_views: int, n_places: int, seed: int = 1, log: Any = print) -> dict[st
             d = pair.disturbance
             cell.ph.reset_home()
             set_view(cell.ph, HeadView(d.pan_deg, d.tilt_deg, d.focal_delta_mm))
-            for r in _place_records(cell, Ms, n_places, rng):
+            for r in _place_records(cell, Ms, n_places, rng, nominal_arm):
                 r.update(pair=i, disturbance=dataclasses.asdict(d))
                 records.append(r)
                 if r["found"]:
@@ -187,10 +194,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--views", type=int, default=20, help="envelope pairs (head views)")
     ap.add_argument("--places", type=int, default=3, help="hand places near the goal per view")
     ap.add_argument("--seed", type=int, default=1, help="the envelope's seed")
+    ap.add_argument("--arm", choices=("nominal", "true"), default="nominal",
+                    help="joints from the control unit's nominal model (as the servo) or the"
+                    " real arm's")  # fmt: skip
     a = ap.parse_args(argv)
     if not 1 <= a.views <= 200 or not 1 <= a.places <= 50:
         ap.error("--views must be in 1..200 and --places in 1..50")
-    res = run(a.views, a.places, a.seed)
+    res = run(a.views, a.places, a.seed, nominal_arm=a.arm == "nominal")
     for key in ("uncorrected", "corrected"):
         print(f"{key}: {res[key]}")
     return 0
