@@ -16,7 +16,7 @@ from vservo.cell import WORKING_SPACE
 from vservo.lab import envelope as env
 from vservo.lab import section10 as s10
 from vservo.lab.envelope import draw as env_draw
-from vservo.lab.envelope import run as env_run
+from vservo.lab.section10 import runner as s10_runner
 from vservo.lab.section10.stats import failure_cause
 
 
@@ -149,7 +149,8 @@ def test_run_refuses_before_a_cell_starts(tmp_path, monkeypatch) -> None:
     def no_cell(*_a: object, **_k: object) -> None:
         raise AssertionError("a cell was started for refused parameters")
 
-    monkeypatch.setattr(env_run, "CellLauncher", no_cell)
+    # Every experiment starts its cell through section10.runner.experiment_cell.
+    monkeypatch.setattr(s10_runner, "CellLauncher", no_cell)
     with pytest.raises(s10.Section10Error, match="--trials must be at least 1"):
         env.run_envelope(env.EnvelopeConfig(trials=0), str(tmp_path))
     assert not (tmp_path / "envelope.json").exists()

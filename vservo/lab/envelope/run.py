@@ -37,12 +37,11 @@ from vservo.lab.section10 import (
     Section10Error,
     ServoSpec,
     Variant,
-    cell_env,
     check_cameras,
+    experiment_cell,
     validate,
 )
 from vservo.lab.section10.report import save_json
-from vservo.launch.launcher import CellLauncher
 from vservo.runtime.rundir import stamp_iso
 
 __all__ = ["CALIBRATION_SAMPLES", "NAME", "SPEC", "EnvelopeConfig", "plan_envelope", "run_envelope"]
@@ -147,22 +146,8 @@ def run_envelope(
     if lab is not None:
         _run_on(lab, cfg, draw, result, run_dir, console)
     else:
-        launcher = CellLauncher(
-            run_dir,
-            time_scale=cfg.time_scale,
-            fps=0.0,  # no stream: every frame used is captured on request
-            record=cfg.record,
-            extra_env=cell_env(draw.camera, cfg.render_samples),
-            service_args={"image_server": ["--noise-sigma", str(cfg.noise_sigma)]},
-        )
-        with console.status(f"starting the cell ({draw.camera} cameras) ..."):
-            launcher.start()
-        lb = Lab(launcher.endpoint, launcher.cell, run_dir)
-        try:
+        with experiment_cell(run_dir, draw.camera, cfg, console) as lb:
             _run_on(lb, cfg, draw, result, run_dir, console)
-        finally:
-            lb.close()
-            launcher.stop()
     result["finished"] = stamp_iso()
     result["wall_s"] = round(time.monotonic() - t_start, 1)
     summarize_run(result)

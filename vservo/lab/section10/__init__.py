@@ -78,6 +78,7 @@ from vservo.lab.section10.report import (
 from vservo.lab.section10.runner import (
     cell_env,
     check_cameras,
+    experiment_cell,
     run_rows,
 )
 from vservo.lab.section10.stats import (
@@ -148,6 +149,7 @@ __all__ = [
     "draw_goals",
     "err_mm",
     "evaluate_trial",
+    "experiment_cell",
     "goal_box",
     "goal_in_view",
     "goals_markdown",

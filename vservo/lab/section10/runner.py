@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import asdict
 from typing import Any
 
@@ -79,26 +80,35 @@ def run_rows(
     if lab is not None:
         _run_on(lab, name, rows, cfg, camera, plan, result, run_dir, console)
     else:
-        launcher = CellLauncher(
-            run_dir,
-            time_scale=cfg.time_scale,
-            fps=0.0,  # no stream: every frame used is captured on request
-            record=cfg.record,
-            extra_env=cell_env(camera, cfg.render_samples),
-            service_args={"image_server": ["--noise-sigma", str(cfg.noise_sigma)]},
-        )
-        with console.status(f"starting the cell ({camera} cameras) ..."):
-            launcher.start()
-        lb = Lab(launcher.endpoint, launcher.cell, run_dir)
-        try:
+        with experiment_cell(run_dir, camera, cfg, console) as lb:
             _run_on(lb, name, rows, cfg, camera, plan, result, run_dir, console)
-        finally:
-            lb.close()
-            launcher.stop()
     result["finished"] = stamp_iso()
     result["wall_s"] = round(time.monotonic() - t_start, 1)
     save_json(result, run_dir, name)
     return result
+
+
+@contextmanager
+def experiment_cell(run_dir: str, camera: str, cfg: Any, console: Console) -> Iterator[Lab]:
+    """A cell started for an experiment (logs and recording in ``run_dir``), and a Lab on
+    it; stopped on leaving. ``cfg`` gives ``time_scale``, ``record``, ``render_samples`` and
+    ``noise_sigma`` (a :class:`BenchConfig` or the envelope's config)."""
+    launcher = CellLauncher(
+        run_dir,
+        time_scale=cfg.time_scale,
+        fps=0.0,  # no stream: every frame used is captured on request
+        record=cfg.record,
+        extra_env=cell_env(camera, cfg.render_samples),
+        service_args={"image_server": ["--noise-sigma", str(cfg.noise_sigma)]},
+    )
+    with console.status(f"starting the cell ({camera} cameras) ..."):
+        launcher.start()
+    lb = Lab(launcher.endpoint, launcher.cell, run_dir)
+    try:
+        yield lb
+    finally:
+        lb.close()
+        launcher.stop()
 
 
 def check_cameras(lb: Lab, camera: str) -> None:
