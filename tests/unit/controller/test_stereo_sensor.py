@@ -218,3 +218,45 @@ def test_the_stereo_residual_and_the_prediction() -> None:
     q2 = np.concatenate([project(M, p2) for M in Ms])
     assert np.abs(track.predict(p2) - (q2 + offset)).max() < 1e-9
     assert track.jump_px(q2 + offset, p2) < 1e-9
+
+
+def _yawed_hand_features(Ms: list[np.ndarray], ends: bool) -> tuple[Features, np.ndarray]:
+    """Features of a hand whose fingers are 25 deg off square to the baseline (one 38 mm
+    nearer the cameras than the other): the tip as the ends' image midpoint, the ends
+    themselves when ``ends``; and the true tip (the 3D midpoint)."""
+    from protocol.messages import FINGER_END_KINDS
+    from tests.unit.controller.fake_cell import _header
+
+    tip = SPOT + np.array([0.02, 0.01, -0.03])
+    a = np.radians(25.0)
+    d = 0.045 * np.array([-np.sin(a), np.cos(a), 0.0])
+    pts = []
+    for cam, M in enumerate(Ms):
+        ea, eb = project(M, tip - d), project(M, tip + d)
+        mid = (ea + eb) / 2
+        pts.append(PointFeature(kind="hand_tip", camera=cam, found=True, x_px=mid[0],
+                                y_px=mid[1], confidence=0.9))  # fmt: skip
+        if ends:
+            for kind, e in zip(FINGER_END_KINDS, (ea, eb), strict=True):
+                pts.append(PointFeature(kind=kind, camera=cam, found=True, x_px=e[0],
+                                        y_px=e[1], confidence=0.9))  # fmt: skip
+    return Features(header=_header(), frame_seq=1, capture_ns=1, points=pts), tip
+
+
+def test_the_perspective_correction_puts_q_on_the_images_of_the_tip() -> None:
+    from services.controller.jobs.stereo_sensor import StereoSensor
+
+    Ms = [np.asarray(M) for M in FakeCell().cameras]
+    f, tip = _yawed_hand_features(Ms, ends=True)
+    true_q = np.concatenate([project(M, tip) for M in Ms])
+    plain = StereoSensor(None, (Ms[0], Ms[1]))  # type: ignore[arg-type]
+    q0, _ = plain._tip_in(f)
+    assert q0 is not None and np.abs(q0 - true_q).max() > 0.02  # the effect is there
+    fixed = StereoSensor(None, (Ms[0], Ms[1]), perspective=True)  # type: ignore[arg-type]
+    q1, _ = fixed._tip_in(f)
+    assert q1 is not None and np.abs(q1 - true_q).max() < 1e-6
+    assert len(fixed.perspective_px) == 1 and fixed.perspective_skipped == 0
+    # Without the ends (an older features service) the tip is used as measured, counted.
+    f2, _ = _yawed_hand_features(Ms, ends=False)
+    q2, _ = fixed._tip_in(f2)
+    assert q2 is not None and np.allclose(q2, q0) and fixed.perspective_skipped == 1
