@@ -365,7 +365,10 @@ def experiment_envelope(
     variants: Variants = "both",
     perspective: Annotated[
         bool, typer.Option(help="correct the hand tip for the fingers' depth difference")
-    ] = False,
+    ] = True,
+    eta: Annotated[
+        float, typer.Option(help="the controller's image stop ||Q* - Q|| <= eta, px")
+    ] = 0.1,
     run: RunOptions = RunOptions(camera="auto"),
 ) -> None:
     """The whole disturbance envelope (issue 10): random pairs over pan -25..+25 deg, tilt
@@ -387,6 +390,7 @@ def experiment_envelope(
         render_samples=run.render_samples,
         samples=samples,
         perspective=perspective,
+        eta=eta,
     )
     try:
         with console.status(f"drawing {trials} pairs and checking them against the cameras ..."):

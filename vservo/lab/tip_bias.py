@@ -114,6 +114,7 @@ def _place_records(cell: Any, Ms: list[np.ndarray], n_places: int, rng: np.rando
         imgs = cell.renderer.render_stereo(ph.data, FOCUS_M, 0.5, rng)
         cts = [camera_matrices(ph.model, ph.data, c, k1) for c in N.STEREO_CAMERAS]
         tips, spots, ends = [], [], []
+        px_err: list[list[list[float]]] = []
         for c, (img, det) in enumerate(zip(imgs, cell.detectors, strict=True)):
             rt = det.detect(img)
             rs = detect_light_spot(img, refs[c], spot_params(head, c))
@@ -121,6 +122,8 @@ def _place_records(cell: Any, Ms: list[np.ndarray], n_places: int, rng: np.rando
                 break
             tips.append((rt.x_px, rt.y_px))
             spots.append((rs.x_px, rs.y_px))
+            px_err.append([(np.array(tips[-1]) - cts[c].image_points(tip)[0]).tolist(),
+                           (np.array(spots[-1]) - cts[c].image_points(goal)[0]).tolist()])
             ends.append(np.reshape(rt.finger_ends_px, (2, 2)))
         if len(tips) < 2:
             out.append({"found": False})
@@ -132,7 +135,8 @@ def _place_records(cell: Any, Ms: list[np.ndarray], n_places: int, rng: np.rando
             spot_err - (_triangulate_true(cts, np.asarray(tips) + corr) - tip))
         out.append({"found": True, "uncorrected_mm": (1e3 * plain).tolist(),
                     "corrected_mm": (1e3 * fixed).tolist(),
-                    "correction_px": None if corr is None else corr.tolist()})  # fmt: skip
+                    "correction_px": None if corr is None else corr.tolist(),
+                    "tip_spot_px_error": px_err})  # fmt: skip
     return out
 
 
@@ -182,7 +186,8 @@ def run(n_views: int, n_places: int, seed: int = 1, log: Any = None, nominal_arm
                     log(f"pair {i} (pan {d.pan_deg:+.1f}, tilt {d.tilt_deg:+.1f}, focal "
                         f"{d.focal_delta_mm:+.1f} mm): bias uncorrected "
                         f"{np.round(r['uncorrected_mm'], 2)} corrected "
-                        f"{np.round(r['corrected_mm'], 2)} mm")  # fmt: skip
+                        f"{np.round(r['corrected_mm'], 2)} mm; px error (tip, spot) per "
+                        f"camera {np.round(r['tip_spot_px_error'], 2).tolist()}")  # fmt: skip
     finally:
         cell.close()
     return {"records": records, "uncorrected": summary(records, "uncorrected_mm"),

@@ -66,7 +66,7 @@ def job_servo_spot(ctx: JobContext, params: Params) -> tuple[str, Params]:
 
     Parameters: ``calibration`` (file), ``goal_each_cycle`` (Q* measured in every frame
     rather than once at the start), ``perspective`` (each hand tip corrected for the
-    fingers' depth difference, :mod:`vservo.vs.perspective`; default off), ``s``, ``eta``
+    fingers' depth difference, :mod:`vservo.vs.perspective`; default on), ``s``, ``eta``
     (px, on ``||Q* - Q||``), ``eta_mm``
     (> 0: also stop once ``||J^+ (Q* - Q)||``, the distance left by the Jacobian's account,
     is below it: status "stopped", a success; with ``stall_ratio`` r > 0 only once the image
@@ -94,7 +94,7 @@ def job_servo_spot(ctx: JobContext, params: Params) -> tuple[str, Params]:
     eta_m = float_param(params, "eta_mm", 0.0, 0.0, 100.0) * 1e-3
     stall = float_param(params, "stall_ratio", 0.0, 0.0, 1.0)
     goal_each_cycle = bool_param(params, "goal_each_cycle", True)
-    perspective = bool_param(params, "perspective", False)
+    perspective = bool_param(params, "perspective", True)
     broyden, adaptive = servo_options(params, s)
     if fixed:
         eta, eta_m, max_cycles = 0.0, 0.0, fixed

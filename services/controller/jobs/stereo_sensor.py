@@ -91,9 +91,10 @@ class StereoSensor:
     Ms: tuple[FloatArray, FloatArray]
     limits: SensorLimits = field(default_factory=SensorLimits)
     goal_each_cycle: bool = True
-    perspective: bool = False
-    """Correct each hand tip for the fingers' depth difference (:meth:`_perspective`); off
-    by default: it removes the bias in-process but not in the servo yet (issue 10's note)."""
+    perspective: bool = True
+    """Correct each hand tip for the fingers' depth difference (:meth:`_perspective`): with
+    the area-refined boundaries it lowers the servo's end error over the envelope (issue
+    10's note: 2 of 40 trials over 1 mm instead of 5)."""
 
     def __post_init__(self) -> None:
         self.tip = PointTrack(self.Ms, moves_with_hand=True)

@@ -5,6 +5,16 @@ A profile is sampled (bilinear) from a base point on a Hough line along the norm
 points from the dark finger to the bright outside; the boundary is where it crosses half
 way between its own dark and bright ends, so neither the light level nor the background's
 grey level enters. Along a pixel axis the samples are the pixels themselves.
+
+The crossing is then refined by the edge's **area** (:func:`_area_centre`): the 50 %
+crossing interpolated between two samples is off by up to ~0.05 px depending on the pixel
+phase (a blurred edge is curved between its samples), and along a boundary seen obliquely
+to the profiles the phase drifts, so the side lines tilt towards the Hough line the
+profiles hang from (up to 0.003 of slope on a synthetic edge; in the cell the tip jumped by
+0.1-0.2 px per 0.1 mm of hand motion). The area is phase-free for any edge symmetric about
+its centre: on exactly known synthetic edges (``tests/unit/features/test_profiles.py``)
+the ripple drops from 0.10 to 0.005 px (blur sigma 0.5 px; <= 0.02 up to 1.2 px) and the
+tilt to <= 0.0003.
 """
 
 from __future__ import annotations
@@ -13,6 +23,12 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+
+AREA_REFINEMENT = True
+"""After the 50 % crossing, the edge is refined by its area (:func:`_area_centre`) ..."""
+AREA_HALF_PX = 3.0
+"""... over +-this (at least ``local_px``): a blurred edge's tails reach ~3 sigma + 0.5 px,
+and a window that cuts them off where they are not symmetric ripples again."""
 
 
 def sample(img: np.ndarray, pts: np.ndarray, replicate: bool = False) -> np.ndarray:
@@ -89,8 +105,35 @@ def crossings(
         new, f2 = _rising(safe, 0.5 * (lo + hi), pos)
         keep = f2 & np.isfinite(new) & (hi - lo > 0.5 * np.maximum(contrast, 0.0))
         pos = np.where(keep, new, pos)
+    if AREA_REFINEMENT:
+        for _ in range(2):
+            new, f2 = _area_centre(safe, pos, max(local_px, AREA_HALF_PX),
+                                   0.5 * np.maximum(contrast, 0.0))  # fmt: skip
+            pos = np.where(f2, new, pos)
     ok &= found
     return Crossings(pos - half, contrast, ok)
+
+
+def _area_centre(
+    prof: np.ndarray, pos: np.ndarray, w: float, min_step: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The edge by its area: in the window ``pos`` +- ``w`` of each row of ``prof`` (N, K),
+    b - integral of (I - lo) / (hi - lo), lo and hi the levels at the window's ends. For
+    an edge symmetric about its centre that is the centre whatever the pixel phase (the
+    linear interpolation between two samples of a 50 % crossing is not: a blurred edge is
+    curved between its samples, and the bias ripples with a period of one pixel)."""
+    taps = np.array([-0.5, 0.0, 0.5])
+    lo = _interp(prof, pos[:, None] - w + taps[None, :]).mean(axis=1)
+    hi = _interp(prof, pos[:, None] + w + taps[None, :]).mean(axis=1)
+    m = max(8, round(16 * w))
+    xs = pos[:, None] - w + (np.arange(m) + 0.5)[None, :] * (2.0 * w / m)
+    step = hi - lo
+    ok = step > min_step
+    frac = (_interp(prof, xs) - lo[:, None]).mean(axis=1) / np.where(ok, step, 1.0)
+    new = pos + w - 2.0 * w * frac
+    ok &= np.isfinite(new) & (np.abs(new - pos) < 1.0)
+    ok &= (pos - w - 0.5 >= 0) & (pos + w + 0.5 <= prof.shape[1] - 1)
+    return new, ok
 
 
 def steepness(img: np.ndarray, pts: np.ndarray, normal: np.ndarray, half: int) -> np.ndarray:

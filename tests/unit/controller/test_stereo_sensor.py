@@ -249,10 +249,10 @@ def test_the_perspective_correction_puts_q_on_the_images_of_the_tip() -> None:
     Ms = [np.asarray(M) for M in FakeCell().cameras]
     f, tip = _yawed_hand_features(Ms, ends=True)
     true_q = np.concatenate([project(M, tip) for M in Ms])
-    plain = StereoSensor(None, (Ms[0], Ms[1]))  # type: ignore[arg-type]
+    plain = StereoSensor(None, (Ms[0], Ms[1]), perspective=False)  # type: ignore[arg-type]
     q0, _ = plain._tip_in(f)
     assert q0 is not None and np.abs(q0 - true_q).max() > 0.02  # the effect is there
-    fixed = StereoSensor(None, (Ms[0], Ms[1]), perspective=True)  # type: ignore[arg-type]
+    fixed = StereoSensor(None, (Ms[0], Ms[1]))  # type: ignore[arg-type]  # on by default
     q1, _ = fixed._tip_in(f)
     assert q1 is not None and np.abs(q1 - true_q).max() < 1e-6
     assert len(fixed.perspective_px) == 1 and fixed.perspective_skipped == 0

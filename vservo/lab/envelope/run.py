@@ -68,13 +68,15 @@ class EnvelopeConfig:
     render_samples: int = 4
     samples: int = CALIBRATION_SAMPLES
     """Calibration samples (8, 45, 225); the benchmark's figures are with 45."""
-    perspective: bool = False
+    perspective: bool = True
     """The hand tip's perspective correction (:attr:`ServoSpec.perspective`)."""
+    eta: float = SPEC.eta
+    """The controller's image stop (:attr:`ServoSpec.eta`), px."""
 
     @property
     def spec(self) -> ServoSpec:
-        """:data:`SPEC` with this run's perspective setting."""
-        return replace(SPEC, perspective=self.perspective)
+        """:data:`SPEC` with this run's perspective setting and image stop."""
+        return replace(SPEC, perspective=self.perspective, eta=self.eta)
 
     def bench_config(self) -> BenchConfig:
         """The same settings as Section 10's, for its validation and its Bench."""

@@ -124,10 +124,10 @@ class ServoSpec:
     """Q* from every frame (as Section 8 has it) rather than once at the start: at some
     start places the arm hides part of the spot from one camera, and a goal measured
     only then is wrong for the whole run."""
-    perspective: bool = False
+    perspective: bool = True
     """The hand tip corrected for the fingers' depth difference (the servo_spot job's
-    ``perspective``, :mod:`vservo.vs.perspective`); off (default): the image midpoint of the
-    fingers."""
+    ``perspective``, :mod:`vservo.vs.perspective`; the default); off: the image midpoint of
+    the fingers."""
 
     def job_params(self, calibration: str, variant: Variant) -> dict[str, float | int | str | bool]:
         p: dict[str, float | int | str | bool] = {

@@ -183,6 +183,11 @@ class Bench:
                     "error_px": c["error_norm"],
                     "gain": c["gain"],
                     "jacobian_note": c.get("jacobian_note", ""),
+                    # The true state after the cycle's motion: enough to render its frame
+                    # again in-process (``vservo.lab.replay``).
+                    "arm_q_rad": list(t.arm_q_rad),
+                    "sim_time_s": t.sim_time_s,
+                    "light_scale": t.light_scale,
                 }
             )
         return evaluate_trial(start, cycles, rec, reply.ok, reply.message, spec, t0, goal)
