@@ -96,6 +96,10 @@ class CellKeys:
     def features_spot_reference(self) -> str:
         return self._k("features/spot_reference")
 
+    @property
+    def features_overhead(self) -> str:
+        return self._k("features/overhead")
+
     # controller
     @property
     def servo_status(self) -> str:

@@ -35,6 +35,7 @@ QOS = {
     "features/measure": "request: default QoS",
     "features/acquire_templates": "request: default QoS",
     "features/spot_reference": "request: default QoS",
+    "features/overhead": "request: default QoS",
     "health/*": "state: DROP, express; query: default QoS",
 }
 
@@ -53,6 +54,7 @@ KEYS: list[tuple[str, str, str]] = [
     ("features_measure", "query", "MeasureRequest -> Features"),
     ("features_acquire_templates", "query", "AcquireTemplatesRequest -> AcquireTemplatesReply"),
     ("features_spot_reference", "query", "SpotReferenceRequest -> SpotReferenceReply"),
+    ("features_overhead", "query", "OverheadRequest -> OverheadFeatures"),
     ("servo_status", "pub/sub", "ServoStatus"),
     ("controller_job", "query", "JobRequest -> JobReply"),
     ("calibration", "pub/sub", "Calibrated"),

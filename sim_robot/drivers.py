@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import itertools
 import logging
+import math
 import queue
 import threading
 import time
@@ -126,11 +127,15 @@ class SimArmDriver(ArmDriver):
         q0 = np.array(self._joints().arm_q_rad)
         R = np.zeros(9)
         self._mujoco.mju_quat2Mat(R, np.asarray(quat_tip_base, dtype=float))
-        res = self.kin.ik(np.asarray(p_tip_base_m, dtype=float), R.reshape(3, 3), q0)
+        # A turn of the hand about the vertical (the overhead calibration's poses) takes
+        # the damped least squares more than the default 100 iterations from afar.
+        res = self.kin.ik(np.asarray(p_tip_base_m, dtype=float), R.reshape(3, 3), q0,
+                          max_iter=400)
         if not res.converged:
             raise DriverError(
                 f"no joint solution for hand tip {np.round(p_tip_base_m, 4).tolist()} m"
-                f" (IK residual {res.pos_err_m * 1e3:.2f} mm): target unreachable"
+                f" (IK residual {res.pos_err_m * 1e3:.2f} mm,"
+                f" {math.degrees(res.rot_err_rad):.2f} deg): target unreachable"
             )
         return np.asarray(res.q)
 

@@ -43,6 +43,8 @@ ARM_BODIES: tuple[str, str, str, str, str, str] = (
 
 # --- gripper --------------------------------------------------------------------------------
 PALM_BODY = "palm"
+MARKER_BALL = "marker_ball"
+"""The overhead calibration marker on the palm (sim_robot.scene.arm.MARKER_IN_TIP_FRAME_M)."""
 FINGER_LEFT_BODY = "finger_left"  # on the hand's -Y side (tool frame)
 FINGER_RIGHT_BODY = "finger_right"  # on the hand's +Y side (tool frame)
 FINGER_BODIES: tuple[str, str] = (FINGER_LEFT_BODY, FINGER_RIGHT_BODY)

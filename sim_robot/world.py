@@ -280,8 +280,9 @@ class World:
 
     def truth(self, stamp_ns: int) -> TruthState:
         cams = []
-        for name in (names.CAM_LEFT, names.CAM_RIGHT):
-            ct = camera_matrices(self.ph.model, self.ph.data, name, self.ph.cfg.distortion_k1)
+        for name in (names.CAM_LEFT, names.CAM_RIGHT, names.CAM_OVERHEAD):
+            k1 = self.ph.cfg.distortion_k1 if name in names.STEREO_CAMERAS else 0.0
+            ct = camera_matrices(self.ph.model, self.ph.data, name, k1)
             cams.append(
                 TruthCamera(
                     name=name,

@@ -57,6 +57,14 @@ from protocol.messages.features import (
 )
 from protocol.messages.head import HeadCommand, HeadState, HeadStateMsg
 from protocol.messages.health import ErrorReply, Health, Ping
+from protocol.messages.overhead import (
+    OVERHEAD_KINDS,
+    OverheadFeatures,
+    OverheadKind,
+    OverheadMarker,
+    OverheadRegion,
+    OverheadRequest,
+)
 from protocol.messages.sim import (
     ArmGoal,
     GripperGoal,
@@ -85,6 +93,8 @@ ALL_MESSAGES: tuple[type[Message], ...] = (
     AcquireTemplatesReply,
     SpotReferenceRequest,
     SpotReferenceReply,
+    OverheadRequest,
+    OverheadFeatures,
     ServoStatus,
     Calibrated,
     JobRequest,
@@ -105,6 +115,7 @@ __all__ = [
     "FINGER_END_KINDS",
     "MAX_IMAGE_SIDE_PX",
     "MAX_LIST",
+    "OVERHEAD_KINDS",
     "SCHEMA_VERSION",
     "_DTYPES",
     "AcquireTemplatesReply",
@@ -141,6 +152,11 @@ __all__ = [
     "MoveRelative",
     "Name",
     "NonNeg",
+    "OverheadFeatures",
+    "OverheadKind",
+    "OverheadMarker",
+    "OverheadRegion",
+    "OverheadRequest",
     "Pair",
     "Ping",
     "PointFeature",

@@ -284,14 +284,17 @@ class ArmService(Service):
                 "bad_orientation",
             )
         quat = quat / np.linalg.norm(quat)
-        box = self.cfg.box
-        if not box.contains(target):
+        box, handling = self.cfg.box, self.cfg.handling_box
+        if not (box.contains(target) or (handling is not None and handling.contains(target))):
+            also = "" if handling is None else (
+                f" and outside the handling volume over the objects area"
+                f" [{np.round(handling.lo, 3).tolist()}, {np.round(handling.hi, 3).tolist()}] m")
             raise Refusal(
                 f"target {np.round(target, 4).tolist()} m is outside the working space"
                 " and its safety margin"
-                f" [{np.round(box.lo, 3).tolist()}, {np.round(box.hi, 3).tolist()}] m",
+                f" [{np.round(box.lo, 3).tolist()}, {np.round(box.hi, 3).tolist()}] m{also}",
                 "outside_working_space",
-            )
+            )  # fmt: skip
         q = self.driver.solve(target, quat)
         lo, hi = self.driver.joint_limits()
         margin = np.radians(self.cfg.joint_margin_deg)

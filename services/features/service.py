@@ -35,10 +35,13 @@ from protocol.messages import (
     AcquireTemplatesReply,
     AcquireTemplatesRequest,
     CaptureRequest,
+    ColourFrame,
     Features,
     HeadState,
     Image,
     MeasureRequest,
+    OverheadFeatures,
+    OverheadRequest,
     PointFeature,
     SpotReferenceReply,
     SpotReferenceRequest,
@@ -48,6 +51,7 @@ from protocol.messages import (
 from services.features.cameras import CameraDetectors
 from services.features.config import FeaturesConfig
 from services.features.handtip import TemplateError
+from services.features.overhead import measure_overhead
 from services.features.spot_gate import SpotGate
 from services.features.types import PointResult
 from vservo.runtime import Service
@@ -88,6 +92,7 @@ class FeaturesService(Service):
         self.bus.serve(
             self.keys.features_spot_reference, SpotReferenceRequest, self.on_spot_reference
         )
+        self.bus.serve(self.keys.features_overhead, OverheadRequest, self.on_overhead)
 
     def _camera(self, cam: int, image: Image, kinds: tuple[str, ...] | list[str],
                 head: HeadState | None = None) -> tuple[list[PointFeature], dict[str, float]]:
@@ -273,3 +278,29 @@ class FeaturesService(Service):
             message=message,
             head=frame.head,
         )
+
+    def on_overhead(self, req: OverheadRequest) -> OverheadFeatures:
+        """The calibration marker and/or the object regions (with grasp lines) in an
+        overhead frame captured after ``req.not_before_ns`` (:mod:`services.features.overhead`)."""
+        try:
+            frame = self.bus.request(
+                self.keys.overhead_capture,
+                CaptureRequest(header=self.bus.header(), not_before_ns=req.not_before_ns,
+                               timeout_s=req.timeout_s),
+                ColourFrame,
+                timeout_s=req.timeout_s + 1.0,
+            )  # fmt: skip
+        except (RemoteError, RequestTimeout) as exc:
+            why = f"no overhead frame from the image server: {exc}"
+            raise Refusal(why, "unavailable") from None
+        trace = [*frame.header.trace, Stamp(stage="features_rx", stamp_ns=time.time_ns())]
+        out = measure_overhead(
+            frame, list(req.kinds),
+            self.bus.header(stamp_ns=frame.header.stamp_ns, trace=trace, stage="features"),
+        )  # fmt: skip
+        if out.marker is not None:
+            self.bus.count(f"marker_{'found' if out.marker.found else 'missed'}")
+        if "objects" in req.kinds:
+            self.bus.count("overhead_segmented" if not out.message else "overhead_unsegmented")
+        return out
+

@@ -49,6 +49,16 @@ FINGER_WIDTH_M = 0.010  # along the opening direction (tool y, world Y at R_DOWN
 FINGER_THICKNESS_M = 0.010  # along tool x (towards the cameras at R_DOWN)
 GRIPPER_MAX_OPENING_M = 0.080
 TOOL_LENGTH_M = WRIST_TO_FLANGE_M + PALM_THICKNESS_M + FINGER_LENGTH_M
+MARKER_BALL_RADIUS_M = 0.012
+"""The overhead camera's calibration marker: a ball of this radius (``marker`` material) ..."""
+MARKER_REACH_M = 0.15
+"""... on a rod from the palm, this far behind the hand axis along +tool x (away from the
+stereo cameras at R_DOWN, at the palm's mid-height): from above, the forearm hides the palm (it
+reaches the wrist over it), the ball it does not when tool x is turned across the forearm
+(:mod:`vservo.vision.markers`). A real cell's calibration marker, bolted to the gripper."""
+MARKER_IN_TIP_FRAME_M = (MARKER_REACH_M, 0.0, -(PALM_THICKNESS_M / 2 + FINGER_LENGTH_M))
+"""The ball's centre in the hand-tip (tool) frame, nominal: the gripper's data sheet (the
+arm's tool-length error moves the real one with the fingers)."""
 """Wrist centre to hand tip along the tool z axis (0.185 m)."""
 
 JOINT_LIMITS_RAD: dict[str, tuple[float, float]] = {  # RX90-like
@@ -106,6 +116,17 @@ def _finger(body: str, joint: str, sign: int, tool_z: float) -> str:
                     </body>"""
 
 
+def _marker() -> str:
+    """The calibration ball on its rod, in the palm body's frame (palm top at z = 0)."""
+    z = PALM_THICKNESS_M / 2
+    return f"""
+                    <geom name="marker_rod" type="capsule" size="0.004"
+                          fromto="0.025 0 {_f(z)} {_f(MARKER_REACH_M)} 0 {_f(z)}"
+                          material="wrist" mass="0.02"/>
+                    <geom name="{N.MARKER_BALL}" type="sphere" size="{_f(MARKER_BALL_RADIUS_M)}"
+                          pos="{_f(MARKER_REACH_M)} 0 {_f(z)}" material="marker" mass="0.01"/>"""
+
+
 def arm_xml(err: KinematicError | None = None) -> str:
     """The arm's MJCF (a ``<body>`` tree for the worldbody); nominal unless ``err``."""
     e = err or KinematicError()
@@ -159,7 +180,7 @@ def arm_xml(err: KinematicError | None = None) -> str:
                           pos="0 0 {_f(PALM_THICKNESS_M / 2)}" material="wrist" mass="0.6"
                           class="collide"/>
                     <site name="{N.SITE_HAND_TIP}" pos="0 0 {_f(tip_z)}" size="0.002"
-                          rgba="1 0 0 0"/>{fingers}
+                          rgba="1 0 0 0"/>{_marker()}{fingers}
                   </body>
                 </body>
               </body>

@@ -84,7 +84,8 @@ def _materials(cfg: SceneConfig) -> str:
     <material name="yellow" rgba="0.95 0.85 0.10 1" specular="0.2"/>
     <material name="orange" rgba="0.95 0.50 0.05 1" specular="0.2"/>
     <material name="purple" rgba="0.55 0.15 0.70 1" specular="0.2"/>
-    <material name="cyan" rgba="0.05 0.75 0.80 1" specular="0.2"/>"""
+    <material name="cyan" rgba="0.05 0.75 0.80 1" specular="0.2"/>
+    <material name="marker" rgba="0.55 0.03 0.35 1" specular="0"/>"""
 
 
 def _lights(cfg: SceneConfig) -> str:

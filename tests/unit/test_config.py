@@ -8,11 +8,12 @@ import importlib
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 import pytest
 
 from protocol.keys import SERVICES
 from vservo import calib
-from vservo.cell import ARM_BOX, WORKING_SPACE
+from vservo.cell import ARM_BOX, HANDLING_BOX, WORKING_SPACE
 from vservo.errors import ConfigError
 from vservo.runtime.config import add_flags, config_from_args, flag
 
@@ -20,7 +21,7 @@ COMMON = ["--connect", "--cell", "--zenoh-config", "--log-level"]
 # The flags of each service, in --help order (the names users and scripts type).
 FLAGS = {
     "arm_driver": ["--driver", "--driver-opt", "--max-speed-m-s", "--max-accel-m-s2",
-                   "--max-command-age-s", "--box-margin-m"],
+                   "--max-command-age-s", "--box-margin-m", "--no-handling"],
     "head_driver": ["--driver", "--driver-opt"],
     "image_server": ["--driver", "--driver-opt", "--fps", "--noise-sigma"],
     "features": ["--no-stream", "--inject-delay-ms", "--finger-end-face-mm",
@@ -103,6 +104,12 @@ def test_arm_box_follows_the_margin() -> None:
     assert ArmConfig().box == ARM_BOX
     cfg = ArmConfig.from_args(build_parser().parse_args(["--box-margin-m", "0.1"]))
     assert cfg.box == WORKING_SPACE.grown(0.1)
+    # Over the objects area too (grasping), unless told not to.
+    assert cfg.handling_box == HANDLING_BOX
+    assert HANDLING_BOX.contains(np.array([0.5, 0.45, 0.12]))
+    assert not cfg.box.contains(np.array([0.5, 0.45, 0.12]))
+    off = ArmConfig.from_args(build_parser().parse_args(["--no-handling"]))
+    assert off.handling_box is None
     with pytest.raises(ConfigError, match="--max-speed-m-s must be in"):
         ArmConfig.from_args(build_parser().parse_args(["--max-speed-m-s", "3"]))
     with pytest.raises(ConfigError, match="--box-margin-m must be in"):

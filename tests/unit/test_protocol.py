@@ -87,6 +87,19 @@ def examples() -> dict[type, m.Message]:
         ),
         m.SpotReferenceRequest(header=hdr(), not_before_ns=5),
         m.SpotReferenceReply(header=hdr(), ok=True, message="set", head=head()),
+        m.OverheadRequest(header=hdr(), not_before_ns=5, kinds=["marker", "objects"]),
+        m.OverheadFeatures(
+            header=hdr(), frame_seq=3, capture_ns=7, width_px=640, height_px=480,
+            marker=m.OverheadMarker(found=True, x_px=310.2, y_px=200.5, area_px=880.0,
+                                    roundness=0.92, reason="1 candidate(s)"),
+            regions=[m.OverheadRegion(
+                centre_px=(100.0, 120.0), area_px=900.0,
+                polygon_px=[(90.0, 110.0), (110.0, 110.0), (110.0, 130.0)],
+                mean_yuv=(120.0, 30.0, -20.0), touches_border=False, grasp_angle_rad=0.3,
+                grasp_width_px=22.0, round=False,
+            )],
+            table_uv=(0.5, -0.2),
+        ),
         m.ServoStatus(header=hdr(), task="tour", cycle=1, q=[1.0], q_star=[2.0]),
         m.Calibrated(
             header=hdr(),

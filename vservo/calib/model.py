@@ -13,7 +13,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 import time
 from dataclasses import asdict, dataclass, field
 from typing import Any
@@ -21,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from protocol.messages import HeadState
+from vservo.calib.files import save_json_atomic
 from vservo.errors import CalibrationError
 
 FORMAT = "vservo-calibration"
@@ -128,18 +128,7 @@ class Calibration:
 
     def save(self, path: str = DEFAULT_PATH) -> str:
         """Write atomically: a crash or a failure never leaves half a file."""
-        d = os.path.dirname(os.path.abspath(path))
-        os.makedirs(d, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=".calibration-", suffix=".json", dir=d)
-        try:
-            with os.fdopen(fd, "w") as fh:
-                json.dump(self.to_json(), fh, indent=1)
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
-        return path
+        return save_json_atomic(path, self.to_json(), prefix=".calibration-")
 
 
 def _finite_matrix(M: Any, where: str) -> list[list[float]]:

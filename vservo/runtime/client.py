@@ -35,6 +35,8 @@ from protocol.messages import (
     MeasureRequest,
     MoveAbsolute,
     MoveRelative,
+    OverheadFeatures,
+    OverheadRequest,
     SpotReferenceReply,
     SpotReferenceRequest,
     StereoFrame,
@@ -197,6 +199,21 @@ class CellClient:
         return self.bus.request(
             self.keys.features_measure, req, Features, timeout_s=timeout_s + 3.0, kind="state"
         )
+
+    def overhead(self, not_before_ns: int = 0, kinds: Sequence[str] = ("objects",),
+                 timeout_s: float = 3.0) -> OverheadFeatures:  # fmt: skip
+        """The calibration marker and/or the object regions (with their grasp lines) in an
+        overhead frame captured after ``not_before_ns``, from the features service."""
+        req = OverheadRequest(
+            header=self.bus.header(stage="overhead"),
+            not_before_ns=not_before_ns,
+            kinds=list(kinds),  # type: ignore[arg-type]
+            timeout_s=timeout_s,
+        )
+        return self.bus.request(
+            self.keys.features_overhead, req, OverheadFeatures, timeout_s=timeout_s + 3.0,
+            kind="state",
+        )  # fmt: skip
 
     def acquire_templates(self, not_before_ns: int = 0, timeout_s: float = 5.0
                           ) -> AcquireTemplatesReply:  # fmt: skip

@@ -11,7 +11,14 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
 
-from services.controller.jobs import calibrate, grid, look_and_move, servo_spot, tour
+from services.controller.jobs import (
+    calibrate,
+    calibrate_overhead,
+    grid,
+    look_and_move,
+    servo_spot,
+    tour,
+)
 from services.controller.jobs.context import JobContext, JobFn, TipSample
 from services.controller.jobs.params import Params
 from vservo.errors import UnknownNameError
@@ -35,6 +42,11 @@ _SPECS = (
         "calibrate",
         calibrate.job_calibrate,
         "M1, M2 from samples, optical axes, fields of sharp view; to the calibration file",
+    ),
+    JobSpec(
+        "calibrate_overhead",
+        calibrate_overhead.job_calibrate_overhead,
+        "the overhead camera's M and table homography from the gripper's marker",
     ),
     JobSpec(
         "servo_spot",

@@ -90,7 +90,8 @@ def test_lamps_follow_sim_control_and_reach_truth() -> None:
     w._apply(quarter)
     t = w.truth(5)
     assert t.light_scale == pytest.approx(0.55)
-    assert [c.dist_coeffs[0] for c in t.cameras] == [-0.07, -0.07]
+    # The stereo lenses distort; the overhead camera's (the third) does not.
+    assert [c.dist_coeffs[0] for c in t.cameras] == [-0.07, -0.07, 0.0]
     w._apply_control(SimControl(header=hdr, light_scale=0.7, light_drift=0.0))
     w._apply(quarter)
     assert w.ph.light_level() == pytest.approx(0.7)

@@ -1,0 +1,122 @@
+"""What the services know of the handling side of the cell (Sections 6-7): the objects area on
+the table that the overhead camera watches, and the gripper's calibration marker.
+
+A cell's configuration, as :mod:`vservo.cell.workspace` is: numbers from the cell's
+drawings and the gripper's data sheet, not read from the simulator; ``tests/`` checks that
+the simulated scene is built to match.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from vservo.cell.workspace import WorkingSpace
+
+__all__ = ["HANDLING_BOX", "MARKER", "OBJECTS_AREA", "Marker", "ObjectsArea", "quat_matrix",
+           "yaw_quat"]  # fmt: skip
+
+
+@dataclass(frozen=True)
+class ObjectsArea:
+    """A rectangle of the table (arm base frame, metres) under the overhead camera."""
+
+    centre_base_m: tuple[float, float] = (0.50, 0.45)
+    size_m: tuple[float, float] = (0.30, 0.40)
+    table_z_base_m: float = 0.0
+
+    def contains_xy(self, p: np.ndarray, margin_m: float = 0.0) -> bool:
+        """Whether (x, y) of ``p`` lies inside, at least ``margin_m`` from the edges."""
+        c, h = np.asarray(self.centre_base_m), np.asarray(self.size_m) / 2 - margin_m
+        return bool(np.all(np.abs(np.asarray(p)[:2] - c) <= h))
+
+    def volume(self, z_lo_m: float, z_hi_m: float, margin_m: float = 0.0) -> WorkingSpace:
+        """The box over the area from ``z_lo_m`` to ``z_hi_m`` above the table, grown
+        sideways by ``margin_m``."""
+        c, s = self.centre_base_m, self.size_m
+        z0 = self.table_z_base_m
+        return WorkingSpace(
+            (c[0], c[1], z0 + 0.5 * (z_lo_m + z_hi_m)),
+            (s[0] + 2 * margin_m, s[1] + 2 * margin_m, z_hi_m - z_lo_m),
+        )
+
+    def grid_xy(self, nx: int, ny: int, shrink: float = 1.0) -> np.ndarray:
+        """(nx * ny, 2) equidistant (x, y) over the area scaled by ``shrink`` about its centre."""
+        c, h = np.asarray(self.centre_base_m), shrink * np.asarray(self.size_m) / 2
+        xs = np.linspace(c[0] - h[0], c[0] + h[0], nx) if nx > 1 else np.array([c[0]])
+        ys = np.linspace(c[1] - h[1], c[1] + h[1], ny) if ny > 1 else np.array([c[1]])
+        return np.array([[x, y] for x in xs for y in ys])
+
+
+@dataclass(frozen=True)
+class Marker:
+    """The gripper's calibration marker: a coloured ball on a rod from the palm."""
+
+    in_tip_frame_m: tuple[float, float, float] = (0.15, 0.0, -0.085)
+    """Its centre in the hand-tip (tool) frame: 150 mm along tool x (away from the stereo
+    cameras with the fingers down), 85 mm above the tip (the palm's mid-height)."""
+    radius_m: float = 0.012
+    rgb: tuple[float, float, float] = (0.55, 0.03, 0.35)
+    """Its colour (a dark magenta: unsaturated up to 150 % light), for
+    :class:`vservo.vision.markers.MarkerParams`."""
+
+    def centre_base_m(self, p_tip_base_m: np.ndarray, quat_tip_base: np.ndarray) -> np.ndarray:
+        """(3,) its centre in the base frame from the hand tip's pose (quaternion w, x, y, z)."""
+        return np.asarray(p_tip_base_m, float) + quat_matrix(quat_tip_base) @ np.asarray(
+            self.in_tip_frame_m
+        )
+
+    def tip_for(self, marker_xy_m: np.ndarray, side: int, z_tip_m: float) -> np.ndarray:
+        """(3,) the hand tip that puts the marker's centre above ``marker_xy_m`` (2,) with
+        the marker across the forearm on ``side`` (fixed point of :meth:`yaw_beside_forearm`:
+        the marker's direction depends on where the tip is)."""
+        reach = math.hypot(self.in_tip_frame_m[0], self.in_tip_frame_m[1])
+        tip = np.asarray(marker_xy_m, float).copy()
+        for _ in range(20):
+            a = self.yaw_beside_forearm(tip, side)
+            tip = np.asarray(marker_xy_m, float) - reach * np.array([math.cos(a), math.sin(a)])
+        return np.array([tip[0], tip[1], z_tip_m])
+
+    def yaw_beside_forearm(self, p_tip_base_m: np.ndarray, side: int) -> float:
+        """The direction (rad from the base's x, about its z) in which the marker should
+        stand from the hand axis: across the forearm's line, on ``side`` (+1 left, -1
+        right, seen from the base); from above the forearm runs from the base towards the
+        wrist."""
+        radial = math.atan2(float(p_tip_base_m[1]), float(p_tip_base_m[0]))
+        return radial + side * math.pi / 2
+
+
+def quat_matrix(q: np.ndarray) -> np.ndarray:
+    """(3, 3) rotation of the unit quaternion (w, x, y, z)."""
+    w, x, y, z = np.asarray(q, float) / float(np.linalg.norm(q))
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def yaw_quat(q: np.ndarray, yaw_rad: float) -> np.ndarray:
+    """(4,) the orientation ``q`` (w, x, y, z) turned by ``yaw_rad`` about the base's z."""
+    h = 0.5 * yaw_rad
+    a = np.array([math.cos(h), 0.0, 0.0, math.sin(h)])
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = np.asarray(q, float)
+    out = np.array([
+        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+    ])  # fmt: skip
+    return out / float(np.linalg.norm(out))
+
+
+OBJECTS_AREA = ObjectsArea()
+MARKER = Marker()
+HANDLING_BOX = OBJECTS_AREA.volume(0.02, 0.40, margin_m=0.03)
+"""Where the arm driver also accepts targets (beside the working space's box): over the
+objects area, the hand tip from 20 mm to 400 mm above the table."""
