@@ -95,7 +95,7 @@ def test_nan_target_and_unknown_command_are_refused_by_name(cell: CellHandle) ->
     err = raw_get(cell, k.head_command, msgpack.packb(hc))
     assert "pan_rad" in err.message
     # A well-formed but unknown job and an out-of-range head set-point are refused too.
-    with pytest.raises(RemoteError, match=r"unknown job .dance.; valid names: calibrate, grid, .*tour"):
+    with pytest.raises(RemoteError, match=r"unknown job .dance.; valid names: calibrate, .*grid, .*tour"):
         cell.client.job("dance")
     from vservo.runtime.client import CommandRejected
 

@@ -1,39 +1,50 @@
-"""The overhead camera calibrated by the arm over the bus (issue 11): the gripper's marker
-shown over the objects area, the DLT's reprojection error, and the table mapping checked
-against the true overhead camera (ground truth: this test only)."""
+"""The overhead camera over the bus (issue 11): calibrated by the arm (the gripper's marker
+shown over the objects area; the DLT's reprojection error), the table mapping checked
+against the true overhead camera, and the objects segmented by the features service and
+placed on the table through that calibration, against the scene's true object places
+(ground truth: this test only)."""
 
 from __future__ import annotations
 
-import json
 import os
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
 
 from tests.conftest import CellHandle
-from vservo.calib.overhead import load_overhead
-from vservo.cell import OBJECTS_AREA, WORKING_SPACE
+from vservo.calib.overhead import OverheadCalibration, load_overhead
+from vservo.cell import OBJECTS_AREA
 
 pytestmark = pytest.mark.integration
 
 TABLE_TOL_MM = 3.0
 """The mapping is in the arm's *reported* coordinates (what a grasp is commanded in): the
 arm's kinematic error (0.5-2 mm) is part of it; the fit itself is ~0.5 mm (unit test)."""
+OBJECT_TOL_MM = 4.5
+"""A region's centre of gravity against the body centre: the segmentation's 3 px (the side
+faces of tall objects; tests/unit/vision/test_overhead.py) at ~0.8 mm/px, plus the above."""
 
 
-def test_calibrate_overhead_maps_the_table(cell: CellHandle, tmp_path: object) -> None:
-    out = os.path.join(str(tmp_path), "overhead_calibration.json")
-    reply = cell.client.job("calibrate_overhead", {"output": out}, run_dir=str(tmp_path))
+@pytest.fixture(scope="module")
+def overhead(cell: CellHandle, tmp_path_factory: pytest.TempPathFactory
+             ) -> Iterator[tuple[OverheadCalibration, dict]]:  # fmt: skip
+    d = str(tmp_path_factory.mktemp("overhead"))
+    out = os.path.join(d, "overhead_calibration.json")
+    before = np.array(cell.client.arm_state().p_tip_base_m)
+    reply = cell.client.job("calibrate_overhead", {"output": out}, run_dir=d)
     assert reply.ok, reply.message
-    s = reply.summary
-    print(f"summary: {s}")
+    print(f"summary: {reply.summary}")
+    yield load_overhead(out), dict(reply.summary) | {"start_base_m": before.tolist()}
+
+
+def test_calibrate_overhead_maps_the_table(
+    cell: CellHandle, overhead: tuple[OverheadCalibration, dict]
+) -> None:
+    cal, s = overhead
     assert s["samples"] >= 14 and s["missed"] <= 2, s
     assert s["rms_px"] < 0.5, s
-    cal = load_overhead(out)
-    with open(os.path.join(str(tmp_path), "overhead_calibration.json")) as fh:
-        assert json.load(fh)["format"] == "vservo-overhead-calibration"
-    truth = cell.truth.latest()
-    cams = {c.name: c for c in truth.cameras}
+    cams = {c.name: c for c in cell.truth.latest().cameras}
     P = np.array(cams["overhead"].P).reshape(3, 4)
     xy = OBJECTS_AREA.grid_xy(7, 7, 0.9)
     X = np.column_stack([xy, np.full(len(xy), OBJECTS_AREA.table_z_base_m), np.ones(len(xy))])
@@ -42,6 +53,35 @@ def test_calibrate_overhead_maps_the_table(cell: CellHandle, tmp_path: object) -
     err = 1e3 * np.linalg.norm(back - xy, axis=1)
     print(f"table error vs the true camera: median {np.median(err):.2f} max {err.max():.2f} mm")
     assert err.max() <= TABLE_TOL_MM
-    # The arm is back where it started, fingers down.
+    # The arm is back where it started.
     st = cell.client.arm_state()
-    assert WORKING_SPACE.contains(np.array(st.p_tip_base_m), tol_m=0.01), st
+    back_mm = 1e3 * np.linalg.norm(np.array(st.p_tip_base_m) - np.array(s["start_base_m"]))
+    assert back_mm < 0.5, (back_mm, st)
+
+
+def test_objects_found_and_placed_on_the_table(
+    cell: CellHandle, overhead: tuple[OverheadCalibration, dict]
+) -> None:
+    from sim_robot import names as N
+    from tests.unit.vision.overhead_scene import OverheadScene
+
+    cal, _ = overhead
+    scene = OverheadScene()  # the world's layout, as it starts (objects at rest)
+    try:
+        scene.reset_layout()
+        true = {b: scene.ph.body_pose(b)[0] for b in N.TABLE_OBJECTS}
+    finally:
+        scene.close()
+    f = cell.client.overhead(kinds=["objects", "marker"])
+    assert not f.message, f.message
+    assert f.marker is not None and not f.marker.found  # the hand is away: no marker
+    assert len(f.regions) == len(true), [r.centre_px for r in f.regions]
+    errs = {}
+    for body, p in true.items():
+        placed = [cal.to_plane(np.array(r.centre_px), float(p[2])) for r in f.regions]
+        k = int(np.argmin([np.linalg.norm(q - p[:2]) for q in placed]))
+        errs[body] = 1e3 * float(np.linalg.norm(placed[k] - p[:2]))
+        r = f.regions[k]
+        assert r.grasp_width_px > 0 and not r.grasp_reason, (body, r)
+    print("object place error (mm): " + ", ".join(f"{b} {e:.1f}" for b, e in errs.items()))
+    assert max(errs.values()) <= OBJECT_TOL_MM, errs

@@ -66,14 +66,14 @@ def midpoint_correction_px(
     try:
         Xa = triangulate(Ms, ends[:, 0, :])
         Xb = triangulate(Ms, ends[:, 1, :])
-    except GeometryError:
+        mid = 0.5 * (Xa + Xb)
+        # Both terms through the same M: the ends' own reprojection residuals (detection
+        # error, the calibration's) cancel, and only the depth difference acts. Against the
+        # measured ends instead, those residuals (tenths of a px, not on one epipolar
+        # geometry) went into Q, and the servo stalled 0.47 px off (issue 10's note).
+        out = np.array([project(M, mid) - 0.5 * (project(M, Xa) + project(M, Xb)) for M in Ms])
+    except GeometryError:  # degenerate cameras (two identical M): a point on no image
         return None
-    mid = 0.5 * (Xa + Xb)
-    # Both terms through the same M: the ends' own reprojection residuals (detection error,
-    # the calibration's) cancel, and only the depth difference acts. Against the measured
-    # ends instead, those residuals (tenths of a px, not on one epipolar geometry) went into
-    # Q, and the servo could not remove them: it stalled 0.47 px off (issue 10's note).
-    out = np.array([project(M, mid) - 0.5 * (project(M, Xa) + project(M, Xb)) for M in Ms])
     if not np.all(np.isfinite(out)) or float(np.abs(out).max()) > MAX_CORRECTION_PX:
         return None
     return out

@@ -85,6 +85,10 @@ def test_no_correction_for_ends_that_do_not_triangulate_or_are_not_one_pair() ->
     far = [ends[0], ends[1] + np.array([[0.0, 0.0], [60.0, 40.0]])]
     corr = midpoint_correction_px(Ms, far)
     assert corr is None or float(np.abs(corr).max()) <= MAX_CORRECTION_PX
+    # Two identical cameras (a corrupt calibration): nothing triangulates; no correction,
+    # no exception (the servo then refuses the calibration for its singular Jacobian).
+    twin = [Ms[0], Ms[0]]
+    assert midpoint_correction_px(twin, [ends[0], ends[0]]) is None
 
 
 def test_detection_errors_of_the_ends_do_not_enter_the_correction() -> None:
