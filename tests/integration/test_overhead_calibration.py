@@ -32,7 +32,9 @@ def overhead(cell: CellHandle, tmp_path_factory: pytest.TempPathFactory
     d = str(tmp_path_factory.mktemp("overhead"))
     out = os.path.join(d, "overhead_calibration.json")
     before = np.array(cell.client.arm_state().p_tip_base_m)
-    reply = cell.client.job("calibrate_overhead", {"output": out}, run_dir=d)
+    # 2 x 3 places at two heights (the job's default is 3 x 3: 51 s here; this keeps make
+    # test inside its budget and still spans the objects area).
+    reply = cell.client.job("calibrate_overhead", {"output": out, "nx": 2, "ny": 3}, run_dir=d)
     assert reply.ok, reply.message
     print(f"summary: {reply.summary}")
     yield load_overhead(out), dict(reply.summary) | {"start_base_m": before.tolist()}
@@ -42,7 +44,7 @@ def test_calibrate_overhead_maps_the_table(
     cell: CellHandle, overhead: tuple[OverheadCalibration, dict]
 ) -> None:
     cal, s = overhead
-    assert s["samples"] >= 14 and s["missed"] <= 2, s
+    assert s["samples"] >= 10 and s["missed"] <= 2, s
     assert s["rms_px"] < 0.5, s
     cams = {c.name: c for c in cell.truth.latest().cameras}
     P = np.array(cams["overhead"].P).reshape(3, 4)
