@@ -41,13 +41,16 @@ from protocol.messages import Health, Ping
 from tests.integration.helpers_netns import Hosts, reap_stale, unavailable_reason
 from vservo.cell import WORKING_SPACE
 from vservo.launch.launcher import wait_port
-from vservo.runtime.client import CellClient
+from vservo.runtime.client import CellClient, CommandRejected
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(150)]
 
 PORT = 7447  # inside a fresh namespace nothing else listens
 CUT_S = 3.0
 RECOVERY_S = 2.0
+JOINTS_BACK_S = 5.0
+"""After the services answer again, the arm driver's feed of the world's joints (through the
+router from the world's host) is back within this (it refuses moves as stale until then)."""
 LINGER_STALL_S = 10.0
 """Zenoh's TCP links close with SO_LINGER 10 s: the router's worst stall on a dead link."""
 EVERYONE = {"world", *SERVICES}
@@ -189,10 +192,21 @@ def multihost_cell(zenoh_config: str | None) -> Iterator[MultiHostCell]:
         assert not problems, problems
 
 
-def _move_and_measure(client: CellClient, p: np.ndarray) -> None:
+def _move_and_measure(client: CellClient, p: np.ndarray, settle_s: float = 0.0) -> None:
     # test -> router -> arm_driver (vsa) -> world (vsr); measure: test -> features (vsb)
     # -> image_server (vsa): each hop through the router, over two different links.
-    reply = client.move_to(p, timeout_s=20.0)
+    # ``settle_s``: after a link's return the services answer health before the arm
+    # driver's feed of the world's joints has resumed; until then it refuses moves as
+    # stale (by name), which is right: retried for that long.
+    deadline = time.monotonic() + settle_s
+    while True:
+        try:
+            reply = client.move_to(p, timeout_s=20.0)
+            break
+        except CommandRejected as exc:
+            if "joint state" not in str(exc) or time.monotonic() > deadline:
+                raise
+            time.sleep(0.5)
     assert reply.status == "done" and reply.done_ns > 0, reply
     f = client.measure(not_before_ns=reply.done_ns, timeout_s=5.0)
     assert f.capture_ns >= reply.done_ns
@@ -252,7 +266,7 @@ def test_cell_across_namespaces_rides_out_a_cut_link() -> None:
         back = _all_answer_after(mh, 10.0)
         print(f"\n{CUT_S:.0f} s cut, default lease: all answer {back:.2f} s after the return")
         assert back <= RECOVERY_S, f"{back:.2f} s to recover after the link's return"
-        _move_and_measure(client, centre + np.array([-0.03, 0.05, -0.02]))
+        _move_and_measure(client, centre + np.array([-0.03, 0.05, -0.02]), settle_s=JOINTS_BACK_S)
 
 
 def test_cut_link_detected_with_a_short_lease() -> None:
@@ -275,4 +289,4 @@ def test_cut_link_detected_with_a_short_lease() -> None:
             f" cut; all back and answering {back:.2f} s after the return"
         )
         assert back <= bound, f"{back:.2f} s to recover after the link's return (> {bound} s)"
-        _move_and_measure(client, centre + np.array([-0.03, 0.05, -0.02]))
+        _move_and_measure(client, centre + np.array([-0.03, 0.05, -0.02]), settle_s=JOINTS_BACK_S)
