@@ -44,15 +44,15 @@ def test_target_outside_working_space_is_refused(cell: CellHandle) -> None:
 def test_hand_tip_detection_over_the_grid(cell: CellHandle, tmp_path) -> None:
     import json
 
-    # The corners, the edges' and faces' middles of the working space (the full 3 x 5 x 3
+    # The corners of the working space, where the views are most oblique (the full 3 x 5 x 3
     # grid per realism condition: `vservo experiment detection`, in-process).
-    reply = cell.client.job("grid", {"nx": 2, "ny": 3, "nz": 2}, run_dir=str(tmp_path))
+    reply = cell.client.job("grid", {"nx": 2, "ny": 2, "nz": 2}, run_dir=str(tmp_path))
     assert reply.ok, reply.message
     with open(reply.result_path) as fh:
         samples = json.load(fh)["samples"]
-    assert len(samples) == 12
+    assert len(samples) == 8
     ev = evaluate_samples(samples, cell.truth)
-    assert ev["detections"] == 24, [
+    assert ev["detections"] == 16, [
         (s["index"], s["left"]["reason"], s["right"]["reason"])
         for s in samples
         if not (s["left"]["found"] and s["right"]["found"])

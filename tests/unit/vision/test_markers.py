@@ -90,10 +90,19 @@ def _sample(scene: OverheadScene, light: float) -> tuple[list, list, int]:
     return P, uv, misses
 
 
+_SAMPLES: dict[float, tuple[list, list, int]] = {}
+
+
+def _cached(scene: OverheadScene, light: float) -> tuple[list, list, int]:
+    if light not in _SAMPLES:
+        scene.reset_layout()
+        _SAMPLES[light] = _sample(scene, light)
+    return _SAMPLES[light]
+
+
 @pytest.mark.parametrize("light", [0.5, 1.0, 1.5])
 def test_marker_found_at_its_true_place_over_the_grid(scene: OverheadScene, light: float) -> None:
-    scene.reset_layout()
-    P, uv, misses = _sample(scene, light)
+    P, uv, misses = _cached(scene, light)
     t = camera_matrices(scene.ph.model, scene.ph.data, N.CAM_OVERHEAD)
     err = np.linalg.norm(np.asarray(uv) - t.image_points(np.asarray(P)), axis=1)
     print(f"light {light}: {len(P)} of {len(P) + misses} stops, centre error median "
@@ -104,8 +113,7 @@ def test_marker_found_at_its_true_place_over_the_grid(scene: OverheadScene, ligh
 
 
 def test_overhead_calibration_maps_the_table_within_a_millimetre(scene: OverheadScene) -> None:
-    scene.reset_layout()
-    P, uv, _ = _sample(scene, 1.0)
+    P, uv, _ = _cached(scene, 1.0)  # the same renders as the 100 % light test's
     cal = estimate_overhead(np.asarray(P), np.asarray(uv), OBJECTS_AREA.table_z_base_m)
     t = camera_matrices(scene.ph.model, scene.ph.data, N.CAM_OVERHEAD)
     xy = OBJECTS_AREA.grid_xy(7, 7, 0.9)
