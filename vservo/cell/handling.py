@@ -27,10 +27,14 @@ class ObjectsArea:
     size_m: tuple[float, float] = (0.30, 0.40)
     table_z_base_m: float = 0.0
 
+    def inside_m(self, p: np.ndarray) -> float:
+        """How far (m) (x, y) of ``p`` lies inside the area's nearest edge (< 0: outside)."""
+        c, h = np.asarray(self.centre_base_m), np.asarray(self.size_m) / 2
+        return float(np.min(h - np.abs(np.asarray(p, float)[:2] - c)))
+
     def contains_xy(self, p: np.ndarray, margin_m: float = 0.0) -> bool:
         """Whether (x, y) of ``p`` lies inside, at least ``margin_m`` from the edges."""
-        c, h = np.asarray(self.centre_base_m), np.asarray(self.size_m) / 2 - margin_m
-        return bool(np.all(np.abs(np.asarray(p)[:2] - c) <= h))
+        return self.inside_m(p) >= margin_m
 
     def volume(self, z_lo_m: float, z_hi_m: float, margin_m: float = 0.0) -> WorkingSpace:
         """The box over the area from ``z_lo_m`` to ``z_hi_m`` above the table, grown

@@ -67,7 +67,7 @@ def stop_poses(
         if HANDLING_BOX.contains(tip):
             q, centre = marker_pose(tip, quat_down, side)
             out.append((side, tip, q, centre))
-    out.sort(key=lambda s: -_inside(s[1]))
+    out.sort(key=lambda s: -OBJECTS_AREA.inside_m(s[1]))
     return out
 
 
@@ -156,9 +156,3 @@ def _move(ctx: JobContext, p_tip: np.ndarray, q: np.ndarray, quat_down: np.ndarr
     except CommandRejected:
         ctx.client.move_to(p_tip, quat_down.tolist())
         return ctx.client.move_to(p_tip, q.tolist())
-
-
-def _inside(p: np.ndarray) -> float:
-    """How far (m) ``p``'s (x, y) is inside the objects area (negative: outside)."""
-    c, h = np.asarray(OBJECTS_AREA.centre_base_m), np.asarray(OBJECTS_AREA.size_m) / 2
-    return float(np.min(h - np.abs(np.asarray(p)[:2] - c)))
