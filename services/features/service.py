@@ -26,6 +26,7 @@ import time
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
+from typing import TypeVar
 
 import numpy as np
 
@@ -57,6 +58,7 @@ from services.features.types import PointResult
 from vservo.runtime import Service
 
 log = logging.getLogger("vservo.features")
+_F = TypeVar("_F", StereoFrame, ColourFrame)
 
 KINDS = ("hand_tip", "light_spot", "sharpness")
 STREAM_KINDS = ("hand_tip", "light_spot")
@@ -197,14 +199,18 @@ class FeaturesService(Service):
                 self._measuring -= 1
 
     def _capture(self, not_before_ns: int, timeout_s: float) -> StereoFrame:
-        """A frame captured after ``not_before_ns``; Refusal("unavailable") without one."""
+        """A stereo frame captured after ``not_before_ns``; Refusal("unavailable") without one."""
+        return self._request_frame(self.keys.stereo_capture, StereoFrame, not_before_ns, timeout_s)
+
+    def _request_frame(self, key: str, cls: type[_F], not_before_ns: int, timeout_s: float) -> _F:
+        """A frame of type ``cls`` from the image server's capture query ``key``."""
         try:
             return self.bus.request(
-                self.keys.stereo_capture,
+                key,
                 CaptureRequest(
                     header=self.bus.header(), not_before_ns=not_before_ns, timeout_s=timeout_s
                 ),
-                StereoFrame,
+                cls,
                 timeout_s=timeout_s + 1.0,
             )
         except (RemoteError, RequestTimeout) as exc:
@@ -282,17 +288,9 @@ class FeaturesService(Service):
     def on_overhead(self, req: OverheadRequest) -> OverheadFeatures:
         """The calibration marker and/or the object regions (with grasp lines) in an
         overhead frame captured after ``req.not_before_ns`` (:mod:`services.features.overhead`)."""
-        try:
-            frame = self.bus.request(
-                self.keys.overhead_capture,
-                CaptureRequest(header=self.bus.header(), not_before_ns=req.not_before_ns,
-                               timeout_s=req.timeout_s),
-                ColourFrame,
-                timeout_s=req.timeout_s + 1.0,
-            )  # fmt: skip
-        except (RemoteError, RequestTimeout) as exc:
-            why = f"no overhead frame from the image server: {exc}"
-            raise Refusal(why, "unavailable") from None
+        frame = self._request_frame(
+            self.keys.overhead_capture, ColourFrame, req.not_before_ns, req.timeout_s
+        )
         trace = [*frame.header.trace, Stamp(stage="features_rx", stamp_ns=time.time_ns())]
         out = measure_overhead(
             frame, list(req.kinds),
