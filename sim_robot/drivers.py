@@ -128,9 +128,9 @@ class SimArmDriver(ArmDriver):
         R = np.zeros(9)
         self._mujoco.mju_quat2Mat(R, np.asarray(quat_tip_base, dtype=float))
         # A turn of the hand about the vertical (the overhead calibration's poses) takes
-        # the damped least squares more than the default 100 iterations from afar.
-        res = self.kin.ik(np.asarray(p_tip_base_m, dtype=float), R.reshape(3, 3), q0,
-                          max_iter=400)
+        # the damped least squares more than the default 100 iterations from afar; the
+        # fingers turned horizontal (a grasp) may need another wrist configuration.
+        res = self.kin.ik_nearest(np.asarray(p_tip_base_m, dtype=float), R.reshape(3, 3), q0)
         if not res.converged:
             raise DriverError(
                 f"no joint solution for hand tip {np.round(p_tip_base_m, 4).tolist()} m"

@@ -154,3 +154,46 @@ class ArmKinematics:
         rot_err = 0.0 if R_target is None else float(np.linalg.norm(rotation_error(R_target, R)))
         ok = pos_err < pos_tol_m and rot_err < rot_tol_rad
         return IkResult(q.copy(), ok, pos_err, rot_err, it)
+
+    def ik_nearest(
+        self,
+        p_target: np.ndarray,
+        R_target: np.ndarray,
+        q_near: np.ndarray,
+        *,
+        max_iter: int = 400,
+    ) -> IkResult:
+        """:meth:`ik` from ``q_near`` and, when that does not converge, from the other
+        wrist configurations of ``q_near`` and from :data:`Q_READY` turned towards the
+        target: the converged solution nearest ``q_near`` (joint space), else the best try.
+
+        A control unit's IK is analytic and knows every configuration; damped least squares
+        from one seed gets stuck when the hand turns far (fingers down -> horizontal)."""
+        q_near = np.asarray(q_near, dtype=float).reshape(6)
+        first = self.ik(p_target, R_target, q_near, max_iter=max_iter)
+        if first.converged:
+            return first
+        seeds = []
+        for d4, s5, d6 in ((math.pi, -1.0, math.pi), (-math.pi, -1.0, -math.pi),
+                           (0.0, 1.0, math.pi), (0.0, 1.0, -math.pi)):  # fmt: skip
+            s = q_near.copy()
+            s[3] += d4
+            s[4] *= s5
+            s[5] += d6
+            seeds.append(s)
+        ready = np.array(Q_READY)
+        ready[0] = math.atan2(float(p_target[1]), float(p_target[0]))
+        flipped = ready.copy()
+        flipped[3:] = (math.pi, -ready[4], math.pi)
+        seeds += [ready, flipped]
+        ok = [first] if first.converged else []
+        best = first
+        for s in seeds:
+            r = self.ik(p_target, R_target, s, max_iter=max_iter)
+            if r.converged:
+                ok.append(r)
+            elif r.pos_err_m + r.rot_err_rad < best.pos_err_m + best.rot_err_rad:
+                best = r
+        if not ok:
+            return best
+        return min(ok, key=lambda r: float(np.abs(r.q - q_near).max()))

@@ -121,9 +121,9 @@ PEG_CUBOID_FLAT = "peg_cuboid_flat"
 PEGS_CYLINDER: tuple[str, str] = (PEG_CYLINDER_SMALL, PEG_CYLINDER_LARGE)
 PEGS_CUBOID: tuple[str, str] = (PEG_CUBOID_SQUARE, PEG_CUBOID_FLAT)
 PEGS: tuple[str, str, str, str] = (*PEGS_CYLINDER, *PEGS_CUBOID)
-OBJ_BALL = "obj_ball"
+OBJ_HEXAGON = "obj_hexagon"
 OBJ_PRISM = "obj_prism"
 OBJ_BLOCK = "obj_block"
-OTHER_OBJECTS: tuple[str, str, str] = (OBJ_BALL, OBJ_PRISM, OBJ_BLOCK)
+OTHER_OBJECTS: tuple[str, str, str] = (OBJ_HEXAGON, OBJ_PRISM, OBJ_BLOCK)
 TABLE_OBJECTS: tuple[str, ...] = (*PEGS, *OTHER_OBJECTS)
 """Every free body that starts on the table in the objects area (seen by the overhead cam)."""

@@ -39,6 +39,7 @@ import numpy as np
 from protocol.bus import Bus
 from protocol.keys import CellKeys
 from protocol.messages import (
+    BodyPose,
     Keepalive,
     SimActuate,
     SimControl,
@@ -206,6 +207,12 @@ class World:
             self.light_scale = float(msg.light_scale)
         if msg.light_drift is not None:
             self.light_drift = float(msg.light_drift)
+        for b in msg.place_bodies:
+            try:
+                self.ph.place_body(b.name, np.array(b.p_base_m), np.array(b.quat_base))
+            except (KeyError, ValueError) as exc:
+                log.error("cannot place %r: %s; free bodies: %s", b.name, exc,
+                          ", ".join(names.TABLE_OBJECTS))  # fmt: skip
 
     # -------------------------------------------------------------- loop
 
@@ -305,7 +312,14 @@ class World:
             ws_centre_base_m=tuple(cfg.ws_centre_base_m),  # type: ignore[arg-type]
             ws_size_m=vec3(cfg.ws_size_m),
             light_scale=self.ph.light_level(),
+            bodies=[self._body(b) for b in names.TABLE_OBJECTS],
         )
+
+    def _body(self, name: str) -> BodyPose:
+        p, R = self.ph.body_pose(name)
+        q = np.zeros(4)
+        mujoco.mju_mat2Quat(q, R.ravel())
+        return BodyPose(name=name, p_base_m=vec3(p), quat_base=tuple(q.tolist()))  # type: ignore[arg-type]
 
     def run(self, stop: threading.Event) -> None:
         dt = float(self.ph.model.opt.timestep)

@@ -12,6 +12,7 @@ __all__ = [
     "CalibrationError",
     "ConfigError",
     "DriverError",
+    "GraspError",
     "ProtocolError",
     "ServoError",
     "SingularJacobianError",
@@ -38,6 +39,11 @@ class ServoError(VservoError):
 
 class DriverError(VservoError):
     """A hardware (or simulated) driver refused or failed a request."""
+
+
+class GraspError(VservoError):
+    """An object cannot be grasped (no free approach, wider than the jaws open) or was not
+    held (the jaws closed on nothing, the object not seen lifted)."""
 
 
 class UnknownNameError(VservoError, KeyError):

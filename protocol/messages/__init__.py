@@ -67,6 +67,7 @@ from protocol.messages.overhead import (
 )
 from protocol.messages.sim import (
     ArmGoal,
+    BodyPose,
     GripperGoal,
     HeadGoal,
     SimActuate,
@@ -125,6 +126,7 @@ __all__ = [
     "ArmGoal",
     "ArmState",
     "ArmStateMsg",
+    "BodyPose",
     "Calibrated",
     "CalibratedCamera",
     "CaptureRequest",

@@ -14,6 +14,7 @@ from protocol.messages.base import (
     Name,
     NonNeg,
     Pair,
+    Quat,
     Vec3,
 )
 
@@ -89,6 +90,15 @@ class SimActuate(Message, kw_only=True):
     head: HeadGoal | None = None
 
 
+class BodyPose(Message, kw_only=True):
+    """A free body of the scene (an object on the table, the board) and its pose."""
+
+    name: Name
+    p_base_m: Vec3
+    quat_base: Quat
+    """Unit quaternion (w, x, y, z) of the body frame in the base frame."""
+
+
 class SimControl(Message, kw_only=True):
     """Experiment-side scene changes (the light spot, the lamps); never sent by a service."""
 
@@ -101,6 +111,8 @@ class SimControl(Message, kw_only=True):
     light_drift: Annotated[float, Meta(ge=0, lt=1)] | None = None
     """Amplitude (fraction) of a slow sinusoidal drift of the lamps around ``light_scale``
     (period: the world's ``light_drift_period_s``, 120 s simulated); 0 stops it; None: keep."""
+    place_bodies: Annotated[list[BodyPose], Meta(max_length=64)] = []
+    """Free bodies put at these poses, at rest (an experiment's scene layout)."""
 
 
 class TruthCamera(Message, kw_only=True):
@@ -128,3 +140,5 @@ class TruthState(Message, kw_only=True):
     ws_size_m: Vec3 = (0.0, 0.0, 0.0)
     light_scale: float = 1.0
     """The lamps' brightness relative to nominal at this instant (drift included)."""
+    bodies: Annotated[list[BodyPose], Meta(max_length=64)] = []
+    """The objects on the table (wherever they are now: held, dropped, put back)."""

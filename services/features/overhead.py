@@ -27,12 +27,12 @@ MAX_POLYGON = 256
 """Polygon vertices sent per region (the wire's limit); a longer polygon is decimated."""
 
 
-def _region_msg(r: Region) -> OverheadRegion:
+def _region_msg(r: Region, nadir_px: tuple[float, float]) -> OverheadRegion:
     poly = np.asarray(r.polygon_px)
     if len(poly) > MAX_POLYGON:
         poly = poly[np.linspace(0, len(poly) - 1, MAX_POLYGON).astype(int)]
     try:
-        g = grasp_of_region(r)
+        g = grasp_of_region(r, nadir_px=nadir_px)
         angle, width, rnd, why = g.angle_rad, g.width_px, g.round, ""
     except ShapeError as exc:  # too small or degenerate to draw a grasp line
         angle, width, rnd, why = 0.0, 0.0, False, str(exc)[:4000]
@@ -76,7 +76,10 @@ def measure_overhead(
             message = str(exc)[:4000]
         else:
             table_uv = (float(seg.table.uv[0]), float(seg.table.uv[1]))
-            regions = [_region_msg(r) for r in seg.regions[:64]]
+            # The camera looks (approximately) straight down: its foot is near the image
+            # centre, from which the perspective stretches a standing cylinder's outline.
+            nadir = (0.5 * (w - 1), 0.5 * (h - 1))
+            regions = [_region_msg(r, nadir) for r in seg.regions[:64]]
     return OverheadFeatures(
         header=header, frame_seq=frame.frame_seq, capture_ns=frame.header.stamp_ns,
         width_px=w, height_px=h, marker=found, regions=regions, table_uv=table_uv,

@@ -65,7 +65,7 @@ JOINT_LIMITS_RAD: dict[str, tuple[float, float]] = {  # RX90-like
     "j1": (-math.radians(170), math.radians(170)),
     "j2": (-math.radians(125), math.radians(125)),
     "j3": (-math.radians(145), math.radians(145)),
-    "j4": (-math.radians(180), math.radians(180)),
+    "j4": (-math.radians(270), math.radians(270)),  # RX90: J4 and J6 +-270 deg
     "j5": (-math.radians(120), math.radians(120)),
     "j6": (-math.radians(270), math.radians(270)),
 }

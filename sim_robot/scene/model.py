@@ -28,7 +28,15 @@ from sim_robot.scene.board import board_xml
 from sim_robot.scene.config import SceneConfig
 from sim_robot.scene.head import camera_attrs, head_xml
 from sim_robot.scene.layout import fmt as _f
-from sim_robot.scene.objects import mocap_xml, objects_xml, prism_vertices
+from sim_robot.scene.objects import (
+    HEXAGON_RADIUS_M,
+    PRISM_HALF_HEIGHT_M,
+    PRISM_SIDE_M,
+    mocap_xml,
+    ngon_prism_vertices,
+    objects_xml,
+    prism_vertices,
+)
 from sim_robot.scene.realism import SHADOW_CLIP, SHADOW_MAP_PX, lens_margin_px
 from sim_robot.scene.textures import (
     TABLE_REPEAT_PER_M,
@@ -126,7 +134,8 @@ def build_scene_xml(cfg: SceneConfig, arm_error: KinematicError | None = None) -
   <default>
     <geom contype="0" conaffinity="0"/>
     <default class="collide">
-      <geom contype="1" conaffinity="1" condim="4" friction="1 0.01 0.001"/>
+      <geom contype="1" conaffinity="1" condim="4" friction="1 0.01 0.001"
+            solref="0.004 1" solimp="0.95 0.99 0.001"/>
     </default>
   </default>
   <asset>
@@ -135,7 +144,8 @@ def build_scene_xml(cfg: SceneConfig, arm_error: KinematicError | None = None) -
 {_materials(cfg)}
     <mesh name="finger_wedge" vertex="{wedge_vertices(cfg.finger_end_face_m)}"/>
     <mesh name="hole_triangle" vertex="{prism_vertices(0.050, 0.0005)}"/>
-    <mesh name="prism" vertex="{prism_vertices(0.05, 0.02)}"/>
+    <mesh name="prism" vertex="{prism_vertices(PRISM_SIDE_M, PRISM_HALF_HEIGHT_M)}"/>
+    <mesh name="hexagon" vertex="{ngon_prism_vertices(HEXAGON_RADIUS_M, PRISM_HALF_HEIGHT_M, 6)}"/>
   </asset>
   <worldbody>
 {_lights(cfg)}

@@ -2,8 +2,10 @@
 
 * Two cylindrical and two cuboid pegs plus three other objects (ball, prism, block), free
   bodies with mass, in saturated colours (for U/V segmentation) on an objects area on the
-  table beside the arm, reachable with the fingers down, outside the working space, and
-  watched by an overhead colour camera looking straight down.
+  table beside the arm, outside the working space, watched by an overhead colour camera
+  looking straight down. Every one can be taken from the side at the cell's a-priori grasp
+  height (45 mm, :data:`vservo.cell.GRASP`; the wrist then clears the table by 5 mm): all
+  stand 60 mm tall, and none is longer than the fingers (65 mm) along its longest edge.
 * The light spot: a mocap body carrying a 4 mm emissive white sphere (renders saturated,
   255), placeable anywhere, hidden by parking it below the table (``LIGHT_SPOT_PARK_M``); the
   state "hidden" is thus part of ``mocap_pos`` (no model field changes).
@@ -20,6 +22,9 @@ The mocap bodies come in this order (``mocap_pos`` rows): spot, light level, pro
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+
+import numpy as np
 
 from sim_robot import names as N
 from sim_robot.scene.config import SceneConfig
@@ -36,6 +41,10 @@ LIGHT_SPOT_GEOM_GROUP = 5
 composites the spot itself with exact pixel-area coverage (see :mod:`sim_robot.render`)."""
 LIGHT_LEVEL_Z_M = -10.0
 """Height of the light-level mocap body (out of everything's way); its x is the level."""
+HEXAGON_RADIUS_M = 0.027
+"""The hexagonal prism's circumradius (46.8 mm across its flats)."""
+PRISM_SIDE_M = 0.05
+PRISM_HALF_HEIGHT_M = 0.03
 SPECULAR_PROBE_RADIUS_M = 0.015
 SPECULAR_PROBE_PARK_M = (0.0, 0.5, -6.0)
 """Where the specular probe waits, below the table and out of sight."""
@@ -43,12 +52,16 @@ SPECULAR_PROBE_PARK_M = (0.0, 0.5, -6.0)
 
 def prism_vertices(side: float, half_h: float) -> str:
     """Equilateral triangular prism centred at the origin, axis z, one vertex towards +x."""
-    r = side / math.sqrt(3.0)
+    return ngon_prism_vertices(side / math.sqrt(3.0), half_h, 3)
+
+
+def ngon_prism_vertices(circumradius: float, half_h: float, n: int) -> str:
+    """Regular ``n``-gon prism centred at the origin, axis z, one vertex towards +x."""
     pts = []
     for z in (-half_h, half_h):
-        for k in range(3):
-            a = 2.0 * math.pi * k / 3.0
-            pts.append((r * math.cos(a), r * math.sin(a), z))
+        for k in range(n):
+            a = 2.0 * math.pi * k / n
+            pts.append((circumradius * math.cos(a), circumradius * math.sin(a), z))
     return " ".join(_f(*p) for p in pts)
 
 
@@ -66,23 +79,72 @@ def mocap_xml() -> str:
     </body>"""
 
 
+@dataclass(frozen=True)
+class TableObject:
+    """One object of the table: its geom, colour and outline seen from above."""
+
+    name: str
+    geom: str
+    """MJCF attributes of its geom (type, size or mesh)."""
+    half_height_m: float
+    material: str
+    outline: tuple[str, tuple[float, ...]]
+    """("circle", (r,)), ("rect", (length, width)), ("triangle", (side,)) or ("hexagon",
+    (circumradius,)), in the body frame (a vertex of the triangle and hexagon on +x)."""
+
+    def outline_m(self, n: int = 48) -> np.ndarray:
+        """(K, 2) its footprint's corners (a circle: ``n`` points) in the body frame."""
+        kind, d = self.outline
+        if kind == "rect":
+            a, b = d[0] / 2, d[1] / 2
+            return np.array([[a, b], [-a, b], [-a, -b], [a, -b]])
+        if kind in ("triangle", "hexagon"):
+            k = 3 if kind == "triangle" else 6
+            r = d[0] / math.sqrt(3.0) if kind == "triangle" else d[0]
+            t = np.arange(k) * 2.0 * math.pi / k
+        else:
+            r = d[0]
+            t = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False)
+        return r * np.column_stack([np.cos(t), np.sin(t)])
+
+
+TABLE_OBJECTS: tuple[TableObject, ...] = (
+    TableObject(N.PEG_CYLINDER_SMALL, 'type="cylinder" size="0.015 0.03"', 0.03, "red",
+                ("circle", (0.015,))),
+    TableObject(N.PEG_CYLINDER_LARGE, 'type="cylinder" size="0.02 0.03"', 0.03, "blue",
+                ("circle", (0.02,))),
+    TableObject(N.PEG_CUBOID_SQUARE, 'type="box" size="0.015 0.015 0.03"', 0.03, "green",
+                ("rect", (0.03, 0.03))),
+    TableObject(N.PEG_CUBOID_FLAT, 'type="box" size="0.02 0.0125 0.03"', 0.03, "yellow",
+                ("rect", (0.04, 0.025))),
+    TableObject(N.OBJ_HEXAGON, 'type="mesh" mesh="hexagon"', PRISM_HALF_HEIGHT_M, "orange",
+                ("hexagon", (HEXAGON_RADIUS_M,))),
+    TableObject(N.OBJ_PRISM, 'type="mesh" mesh="prism"', PRISM_HALF_HEIGHT_M, "purple",
+                ("triangle", (PRISM_SIDE_M,))),
+    TableObject(N.OBJ_BLOCK, 'type="box" size="0.032 0.018 0.03"', 0.03, "cyan",
+                ("rect", (0.064, 0.036))),
+)  # fmt: skip
+"""The table's objects, in :data:`sim_robot.names.TABLE_OBJECTS` order."""
+
+DEFAULT_LAYOUT: dict[str, tuple[float, float, float]] = {
+    N.PEG_CYLINDER_SMALL: (-0.115, 0.171, 0.0),
+    N.PEG_CYLINDER_LARGE: (0.105, -0.174, 0.0),
+    N.PEG_CUBOID_SQUARE: (-0.127, -0.085, -28.0),
+    N.PEG_CUBOID_FLAT: (0.117, 0.079, 15.0),
+    N.OBJ_HEXAGON: (-0.011, -0.127, -35.0),
+    N.OBJ_PRISM: (0.109, -0.064, -28.0),
+    N.OBJ_BLOCK: (0.003, 0.147, -128.0),
+}
+"""Each object's (dx, dy) from the objects area's centre (m) and yaw (deg) as the cell
+starts: every one with a free grasp the arm reaches (``tests/unit/test_table_layout.py``)."""
+
+
 def objects_xml(cfg: SceneConfig) -> str:
     ax, ay = cfg.objects_area_centre_m
-    objs = [  # name, dx, dy, yaw_deg, geom attrs, half height, material
-        (N.PEG_CYLINDER_SMALL, -0.09, -0.12, 0, 'type="cylinder" size="0.015 0.03"', 0.03,
-         "red"),
-        (N.PEG_CYLINDER_LARGE, -0.09, 0.02, 0, 'type="cylinder" size="0.02 0.025"', 0.025,
-         "blue"),
-        (N.PEG_CUBOID_SQUARE, 0.01, -0.12, 20, 'type="box" size="0.015 0.015 0.03"', 0.03,
-         "green"),
-        (N.PEG_CUBOID_FLAT, 0.01, 0.02, -35, 'type="box" size="0.02 0.0125 0.03"', 0.03,
-         "yellow"),
-        (N.OBJ_BALL, 0.09, -0.12, 0, 'type="sphere" size="0.02"', 0.02, "orange"),
-        (N.OBJ_PRISM, 0.09, 0.02, 10, 'type="mesh" mesh="prism"', 0.02, "purple"),
-        (N.OBJ_BLOCK, 0.0, 0.14, 60, 'type="box" size="0.05 0.02 0.015"', 0.015, "cyan"),
-    ]  # fmt: skip
     out = []
-    for name, dx, dy, yaw, g, hz, mat in objs:
+    for o in TABLE_OBJECTS:
+        dx, dy, yaw = DEFAULT_LAYOUT[o.name]
+        name, g, hz, mat = o.name, o.geom, o.half_height_m, o.material
         a = math.radians(yaw) / 2
         out.append(
             f'    <body name="{name}" pos="{_f(ax + dx, ay + dy, hz)}" '

@@ -117,8 +117,12 @@ def test_killing_the_commanding_controller_halts_the_arm_at_once(fresh: CellHand
     time.sleep(1.0)
     stop_ns = joints.stopped_after(t_kill)
     assert stop_ns is not None, "the arm kept moving after its commander died"
-    # The arm driver halts when the controller's liveliness token goes (it died).
-    assert (stop_ns - t_kill) * 1e-9 < 0.2, f"stopped {(stop_ns - t_kill) * 1e-6:.0f} ms after"
+    # The arm driver halts when the controller's liveliness token goes (it died), not when
+    # the 500 ms lease runs out: at rest within 0.4 s of the kill (it measures 0.1-0.24 s on
+    # a 2-core machine, the deceleration included), and the driver says why.
+    assert (stop_ns - t_kill) * 1e-9 < 0.4, f"stopped {(stop_ns - t_kill) * 1e-6:.0f} ms after"
+    with open(os.path.join(h.launcher.run_dir, "arm_driver.log")) as f:
+        assert "the sender of the running motion is gone" in f.read()
     # The launcher reports and restarts it; the job is on record as interrupted.
     ev = [e for e in h.launcher.events if e.name == "controller"]
     assert ev and ev[0].restarted and ev[0].returncode == -9

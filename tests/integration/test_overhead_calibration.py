@@ -87,3 +87,43 @@ def test_objects_found_and_placed_on_the_table(
         assert r.grasp_width_px > 0 and not r.grasp_reason, (body, r)
     print("object place error (mm): " + ", ".join(f"{b} {e:.1f}" for b, e in errs.items()))
     assert max(errs.values()) <= OBJECT_TOL_MM, errs
+
+
+def _body(t: object, name: str) -> np.ndarray:
+    return np.array(next(b.p_base_m for b in t.bodies if b.name == name))  # type: ignore[attr-defined]
+
+
+def test_grasp_takes_an_object_lifts_it_and_puts_it_back(
+    cell: CellHandle, overhead: tuple[OverheadCalibration, dict], tmp_path
+) -> None:
+    """The flat cuboid (40 x 25 mm) taken from the side by its long edge at the a-priori
+    height, checked by the jaws' width and the overhead view, set down where it stood;
+    the true object (evaluation only) was lifted and is back within a few millimetres."""
+    from sim_robot import names as N
+
+    path = str(overhead[1]["path"])
+    name = N.PEG_CUBOID_FLAT
+    t0 = cell.truth.latest()
+    p0 = _body(t0, name)
+    reply = cell.client.job("grasp", {"overhead": path, "near_x_mm": 1e3 * float(p0[0]),
+                                      "near_y_mm": 1e3 * float(p0[1])},
+                            run_dir=str(tmp_path), timeout_s=120)  # fmt: skip
+    assert reply.ok, reply.message
+    s = dict(reply.summary)
+    print(f"summary: {s}")
+    assert s["held"] and s["attempts"] == 1, s
+    assert abs(s["width_mm"] - 25.0) < 2.0, s  # the jaws closed on its 25 mm side
+    assert s["lift_area_ratio"] > 1.1, s
+    with cell.truth.lock:
+        states = [t for t in cell.truth.states if t.header.stamp_ns >= t0.header.stamp_ns]
+    z = np.array([_body(t, name)[2] for t in states])
+    assert z.max() - p0[2] > 0.12, f"lifted by {1e3 * (z.max() - p0[2]):.0f} mm only"
+    p1 = _body(cell.truth.latest(), name)
+    moved = 1e3 * float(np.linalg.norm(p1[:2] - p0[:2]))
+    print(f"lifted {1e3 * (z.max() - p0[2]):.0f} mm; put back {moved:.1f} mm from where it stood")
+    assert moved < 5.0 and abs(p1[2] - p0[2]) < 0.001
+    # Bad input: no object there, no calibration file; nothing moves the object.
+    reply = cell.client.job("grasp", {"overhead": path, "near_x_mm": 300.0, "near_y_mm": 700.0})
+    assert not reply.ok and "no object within 50 mm" in reply.message, reply.message
+    reply = cell.client.job("grasp", {"overhead": str(tmp_path / "none.json")})
+    assert not reply.ok and "calibrate_overhead" in reply.message, reply.message

@@ -22,6 +22,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("vs", ("vservo.vs", "vservo.vision")),
     ("cell", ("vservo.cell",)),
     ("calib", ("vservo.calib",)),
+    ("handling", ("vservo.handling",)),
     ("runtime", ("vservo.runtime",)),
     ("services+sim", ("services", "sim_robot")),
     ("launch", ("vservo.launch",)),

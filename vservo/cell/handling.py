@@ -15,8 +15,8 @@ import numpy as np
 
 from vservo.cell.workspace import WorkingSpace
 
-__all__ = ["HANDLING_BOX", "MARKER", "OBJECTS_AREA", "Marker", "ObjectsArea", "quat_matrix",
-           "yaw_quat"]  # fmt: skip
+__all__ = ["FINGERS_DOWN_QUAT", "GRASP", "HANDLING_BOX", "MARKER", "OBJECTS_AREA", "GraspSpec",
+           "Marker", "ObjectsArea", "matrix_quat", "quat_matrix", "yaw_quat"]  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -92,6 +92,49 @@ class Marker:
         return radial + side * math.pi / 2
 
 
+@dataclass(frozen=True)
+class GraspSpec:
+    """The gripper's data sheet and the cell's grasp rules (Section 6): objects are taken
+    from the side, the fingers horizontal at an a-priori height, the jaws closing across
+    the object's longest edge.
+
+    With the fingers horizontal the hand's lowest part is the wrist (40 mm radius about
+    the tool axis): at 45 mm the wrist clears the table by 5 mm and the 10 mm high fingers
+    take an object between 40 and 50 mm above the table, so every object taller than
+    50 mm and no longer along its longest edge than the fingers can be held."""
+
+    height_m: float = 0.045
+    """The hand tip's height above the table at the grasp (the a-priori Z)."""
+    finger_length_m: float = 0.065
+    finger_width_m: float = 0.010
+    """Across the jaws (tool y)."""
+    max_opening_m: float = 0.080
+    clearance_m: float = 0.010
+    """Opening beyond the object's width on each side while the jaws come down."""
+    hand_reach_m: float = 0.23
+    """From the hand tip back along the fingers: what the palm and wrist cover from above
+    below the objects' tops (further back the forearm rises)."""
+    palm_depth_m: float = 0.04
+    """Along the fingers, behind them."""
+    palm_width_m: float = 0.12
+    """Across the jaws."""
+    wrist_width_m: float = 0.08
+    """Across the jaws, behind the palm (the wrist's housing)."""
+    tip_beyond_m: float = 0.005
+    """The finger tips stand this far past the object's far side (where the fingers reach)."""
+    palm_gap_m: float = 0.010
+    """The palm stays at least this far from the object's near side."""
+    min_overlap_m: float = 0.02
+    """The fingers must cover at least this much of the object along their length."""
+    approach_m: float = 0.10
+    """The jaws come down vertically from this far above the grasp and leave the same way."""
+    lift_m: float = 0.15
+    """Lifted this far to check the grasp (the overhead camera then sees a 60 mm object's
+    region about 1.4 times as large; at 100 mm the fingers' occlusion left 1.1)."""
+    min_held_m: float = 0.005
+    """A closed gripper narrower than this holds nothing."""
+
+
 def quat_matrix(q: np.ndarray) -> np.ndarray:
     """(3, 3) rotation of the unit quaternion (w, x, y, z)."""
     w, x, y, z = np.asarray(q, float) / float(np.linalg.norm(q))
@@ -119,7 +162,31 @@ def yaw_quat(q: np.ndarray, yaw_rad: float) -> np.ndarray:
     return out / float(np.linalg.norm(out))
 
 
+def matrix_quat(R: np.ndarray) -> np.ndarray:
+    """(4,) unit quaternion (w, x, y, z), w >= 0, of the rotation matrix ``R`` (3, 3)."""
+    R = np.asarray(R, float)
+    t = float(np.trace(R))
+    if t > 0.0:
+        s = 2.0 * math.sqrt(1.0 + t)
+        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
+    else:
+        i = int(np.argmax(np.diag(R)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * math.sqrt(max(1.0 + R[i, i] - R[j, j] - R[k, k], 1e-300))
+        q = [0.0, 0.0, 0.0, 0.0]
+        q[0] = (R[k, j] - R[j, k]) / s
+        q[1 + i] = 0.25 * s
+        q[1 + j] = (R[j, i] + R[i, j]) / s
+        q[1 + k] = (R[k, i] + R[i, k]) / s
+    out = np.array(q) / float(np.linalg.norm(q))
+    return -out if out[0] < 0 else out
+
+
 OBJECTS_AREA = ObjectsArea()
+GRASP = GraspSpec()
+FINGERS_DOWN_QUAT = (0.0, 0.0, 1.0, 0.0)
+"""The hand with the fingers pointing straight down, as the arm starts (tool z = -Z,
+tool x = -X: a half turn about the base's y)."""
 MARKER = Marker()
 HANDLING_BOX = OBJECTS_AREA.volume(0.02, 0.40, margin_m=0.03)
 """Where the arm driver also accepts targets (beside the working space's box): over the

@@ -31,14 +31,21 @@ def _job_on_cell(
             raise typer.Exit(2) from None
 
 
+def _job_names() -> str:
+    from services.controller.jobs import JOBS
+
+    return ", ".join(JOBS)
+
+
 def run(
-    job: Annotated[str, typer.Argument(help="job name: tour, grid")],
+    job: Annotated[str, typer.Argument(help=f"job name: {_job_names()}")],
     param: Annotated[list[str] | None, typer.Option("--param", "-p", help="KEY=VALUE")] = None,
     connect: Connect = "tcp/127.0.0.1:7447",
     cell: CellOpt = "sim",
     runs: Runs = "runs",
 ) -> None:
-    """Run a controller job on a running cell."""
+    """Run a controller job on a running cell (the jobs, one line each: the controller's
+    registry, ``services/controller/jobs/__init__.py``)."""
     params = _parse_params(param or [])
     run_dir = make_run_dir(runs, job)
     reply = _job_on_cell(connect, cell, job, params, run_dir, None)

@@ -15,6 +15,13 @@ of equal length in arbitrary directions. A region counts as round when its bound
 radius from the centre of gravity varies by less than ``round_spread`` (3 %; a regular
 hexagon's varies by 4 %, a square's by 10 %) -- then any orientation grasps it, the result
 is flagged ``round`` and ``angle_rad`` is 0 (jaws along the image x axis).
+
+Seen from above away from the camera's foot (``nadir_px``: where a vertical line images to
+a point), a standing cylinder shows its top and its side: a stadium stretched along the
+direction from the nadir by the perspective (21 mm for a 60 mm tall object 0.33 m off the
+nadir at 1 m). Given the nadir, the spread is taken of the boundary's distance from a
+segment along that direction (its length the stretch: the region's extent along minus
+across it) instead of from the centre; a circle is the case of a zero-length segment.
 """
 
 from __future__ import annotations
@@ -30,7 +37,8 @@ from vservo.vision.errors import ShapeError
 from vservo.vision.overhead import Region
 from vservo.vs.arrays import FloatArray, frozen
 
-__all__ = ["ROUND_SPREAD", "GraspLine", "grasp_line", "grasp_of_region", "wrap_line_angle"]
+__all__ = ["ROUND_SPREAD", "GraspLine", "grasp_line", "grasp_of_region", "long_edge_angles",
+           "stretched_spread", "wrap_line_angle"]  # fmt: skip
 
 ROUND_SPREAD = 0.03
 """Std of the boundary radius / its mean below which a region is round."""
@@ -71,14 +79,34 @@ def _width(points: FloatArray, closing_rad: float) -> float:
     return float(s.max() - s.min())
 
 
+def stretched_spread(outline: FloatArray, centre: FloatArray, nadir: FloatArray | None) -> float:
+    """Std / mean of the distance of the boundary points (M, 2) from the segment through
+    ``centre`` (2,) along the direction from ``nadir`` (2,) that the perspective stretches a
+    standing round object by (the radius from the centre when ``nadir`` is None or under
+    it)."""
+    rel = outline - centre
+    d = None if nadir is None else centre - np.asarray(nadir, float)
+    if d is None or float(np.hypot(d[0], d[1])) < 1.0:
+        r = np.hypot(rel[:, 0], rel[:, 1])
+        return float(r.std() / r.mean())
+    e = d / float(np.hypot(d[0], d[1]))
+    along = rel @ e
+    across = rel @ np.array([-e[1], e[0]])
+    half = 0.5 * max(0.0, float(np.ptp(along) - np.ptp(across)))
+    dist = np.hypot(along - np.clip(along, -half, half), across)
+    return float(dist.std() / dist.mean())
+
+
 def grasp_line(
     polygon_px: npt.ArrayLike,
     centre_px: npt.ArrayLike,
     contour_px: npt.ArrayLike | None = None,
     round_spread: float = ROUND_SPREAD,
+    nadir_px: npt.ArrayLike | None = None,
 ) -> GraspLine:
     """The grasp of a region from its polygon (K >= 3, 2) and centre of gravity (2,); the
-    boundary ``contour_px`` (M, 2), when given, decides roundness and the width (else the
+    boundary ``contour_px`` (M, 2), when given, decides roundness (allowing for the
+    perspective's stretch away from ``nadir_px`` (2,), when given) and the width (else the
     polygon does, and a region is never round)."""
     poly = np.asarray(polygon_px, dtype=np.float64)
     centre = np.asarray(centre_px, dtype=np.float64).reshape(2)
@@ -87,8 +115,12 @@ def grasp_line(
     outline = poly if contour_px is None else np.asarray(contour_px, dtype=np.float64)
     is_round = False
     if contour_px is not None and len(outline) >= 8:
-        r = radius_sequence(outline, centre, ArParams())
-        is_round = bool(r.std() < round_spread * r.mean())
+        if nadir_px is None:
+            r = radius_sequence(outline, centre, ArParams())
+            is_round = bool(r.std() < round_spread * r.mean())
+        else:
+            nadir = np.asarray(nadir_px, dtype=np.float64)
+            is_round = stretched_spread(outline, centre, nadir) < round_spread
     edges = np.roll(poly, -1, axis=0) - poly
     lengths = np.hypot(edges[:, 0], edges[:, 1])
     i = int(np.argmax(lengths))
@@ -117,6 +149,25 @@ def grasp_line(
     )
 
 
-def grasp_of_region(region: Region, round_spread: float = ROUND_SPREAD) -> GraspLine:
+def long_edge_angles(polygon: npt.ArrayLike, ratio: float = 0.9) -> list[float]:
+    """The directions (rad, (-pi/2, pi/2]) of the polygon's (K, 2) edges at least ``ratio``
+    times the longest, the longest first, one per direction (10 deg apart): the other
+    equally good grasps of a square (two) or an equilateral triangle (three)."""
+    poly = np.asarray(polygon, dtype=np.float64)
+    edges = np.roll(poly, -1, axis=0) - poly
+    lengths = np.hypot(edges[:, 0], edges[:, 1])
+    out: list[float] = []
+    for i in np.argsort(-lengths):
+        if lengths[i] < ratio * lengths.max() or not lengths[i] > 0.0:
+            break
+        a = wrap_line_angle(float(math.atan2(edges[i, 1], edges[i, 0])))
+        if all(abs(math.remainder(a - b, math.pi)) > _OTHER_DIRECTION_RAD for b in out):
+            out.append(a)
+    return out
+
+
+def grasp_of_region(region: Region, round_spread: float = ROUND_SPREAD,
+                    nadir_px: npt.ArrayLike | None = None) -> GraspLine:  # fmt: skip
     """:func:`grasp_line` of a segmented overhead region."""
-    return grasp_line(region.polygon_px, region.centre_px, region.contour_px, round_spread)
+    return grasp_line(region.polygon_px, region.centre_px, region.contour_px, round_spread,
+                      nadir_px)  # fmt: skip

@@ -14,6 +14,8 @@ from types import MappingProxyType
 from services.controller.jobs import (
     calibrate,
     calibrate_overhead,
+    grasp,
+    grasp_all,
     grid,
     look_and_move,
     servo_spot,
@@ -47,6 +49,16 @@ _SPECS = (
         "calibrate_overhead",
         calibrate_overhead.job_calibrate_overhead,
         "the overhead camera's M and table homography from the gripper's marker",
+    ),
+    JobSpec(
+        "grasp",
+        grasp.job_grasp,
+        "take one object seen by the overhead camera, check it is held, put it back",
+    ),
+    JobSpec(
+        "grasp_all",
+        grasp_all.job_grasp_all,
+        "take every object on the table one after another, each put back",
     ),
     JobSpec(
         "servo_spot",

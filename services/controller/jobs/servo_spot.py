@@ -31,7 +31,9 @@ from vservo.vs import (
     CycleRecord,
     ServoOutcome,
     ServoResult,
+    pinv,
     run_servo,
+    stacked_jacobian,
     stereo_point_task,
 )
 
@@ -105,6 +107,9 @@ def job_servo_spot(ctx: JobContext, params: Params) -> tuple[str, Params]:
             "the head moved since calibration (%s): servoing on stale matrices", "; ".join(moved)
         )
     arm = ArmStepper(ctx.client, "servo_spot", settle=True)
+    # A calibration whose two cameras are one (a copied matrix) cannot servo in depth:
+    # refused before anything moves or is measured (its stereo checks would fail first).
+    pinv(stacked_jacobian((cal.M1, cal.M2), arm.p_base_m))
     sensor = StereoSensor(
         arm, (cal.M1, cal.M2), sensor_limits(params, ctx.min_confidence), goal_each_cycle,
         perspective,

@@ -11,7 +11,8 @@ import services.controller.jobs as jobs
 from services.controller.jobs import JOBS, JobSpec, get_job
 from vservo.errors import UnknownNameError
 
-EXPECTED = ("tour", "grid", "calibrate", "calibrate_overhead", "servo_spot", "look_and_move")
+EXPECTED = ("tour", "grid", "calibrate", "calibrate_overhead", "grasp", "grasp_all", "servo_spot",
+            "look_and_move")
 
 
 def test_every_job_is_registered_once_with_a_summary() -> None:
@@ -34,7 +35,8 @@ def test_an_unknown_job_lists_the_valid_names() -> None:
     with pytest.raises(UnknownNameError) as exc:
         get_job("dance")
     assert str(exc.value) == (
-        "unknown job 'dance'; valid names: calibrate, calibrate_overhead, grid, look_and_move, servo_spot, tour"
+        "unknown job 'dance'; valid names: calibrate, calibrate_overhead, grasp, grasp_all, grid, "
+        "look_and_move, servo_spot, tour"
     )
 
 

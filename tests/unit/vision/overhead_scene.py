@@ -28,9 +28,9 @@ BOUNDING_RADIUS_M = {
     N.PEG_CYLINDER_LARGE: 0.020,
     N.PEG_CUBOID_SQUARE: 0.0215,
     N.PEG_CUBOID_FLAT: 0.0236,
-    N.OBJ_BALL: 0.020,
+    N.OBJ_HEXAGON: 0.027,
     N.OBJ_PRISM: 0.029,
-    N.OBJ_BLOCK: 0.054,
+    N.OBJ_BLOCK: 0.037,
 }
 """Radius of each object's footprint on the table (half its diagonal, the prism's
 circumradius); the perspective of the overhead camera adds ~6 % at the image corners."""

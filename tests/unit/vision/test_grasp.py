@@ -135,3 +135,24 @@ def test_degenerate_polygons_are_refused() -> None:
         grasp_line(np.zeros((2, 2)), np.zeros(2))
     with pytest.raises(ShapeError, match="non-zero length"):
         grasp_line(np.ones((4, 2)), np.ones(2))
+
+
+def test_a_cylinder_stretched_by_the_perspective_is_round() -> None:
+    """A standing cylinder off the camera's foot images as a stadium (its top and side):
+    round given the nadir, not round without; a square stretched the same way is not."""
+    for stretch, direction in ((12.0, 0.3), (25.0, 2.0)):
+        e = np.array([math.cos(direction), math.sin(direction)])
+        t = np.linspace(0.0, 2.0 * math.pi, 400, endpoint=False)
+        circle = 20.0 * np.column_stack([np.cos(t), np.sin(t)])
+        outline = circle + np.where((circle @ e)[:, None] > 0, 0.5 * stretch, -0.5 * stretch) * e
+        centre = np.array([300.0, 200.0])
+        nadir = centre - 150.0 * e
+        pts = outline + centre
+        poly = cv2.approxPolyDP(pts.astype(np.float32).reshape(-1, 1, 2), 1.0, True)[:, 0, :]
+        assert grasp_line(poly, centre, contour_px=pts, nadir_px=nadir).round, stretch
+        assert not grasp_line(poly, centre, contour_px=pts).round, stretch
+        sq = 20.0 * np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]], float)
+        sq_pts = np.vstack([np.linspace(sq[k], sq[(k + 1) % 4], 100) for k in range(4)])
+        sq_pts = sq_pts + np.where((sq_pts @ e)[:, None] > 0, 0.5 * stretch, -0.5 * stretch) * e
+        sq_pts = sq_pts + centre
+        assert not grasp_line(sq_pts[::100], centre, contour_px=sq_pts, nadir_px=nadir).round

@@ -134,7 +134,7 @@ def test_scattered_layouts(scene: OverheadScene, seed: int) -> None:
 
 def test_grasp_lines_of_the_scene(scene: OverheadScene) -> None:
     """The block's and the flat cuboid's jaws run along their long side (the body x axis
-    projected) within 3 degrees, at the layout and scattered; the ball is round."""
+    projected) within 3 degrees, at the layout and scattered."""
     for seed in (None, 4, 5):
         if seed is None:
             scene.reset_layout()
@@ -143,14 +143,11 @@ def test_grasp_lines_of_the_scene(scene: OverheadScene) -> None:
         try:
             regions = segment_overhead(scene.render(1.0)).regions
             cam = camera_matrices(scene.ph.model, scene.ph.data, N.CAM_OVERHEAD)
-            for body in (N.OBJ_BLOCK, N.PEG_CUBOID_FLAT, N.OBJ_BALL):
+            for body in (N.OBJ_BLOCK, N.PEG_CUBOID_FLAT):
                 p, R = scene.ph.body_pose(body)
                 a, b = cam.image_points(np.stack([p, p + 0.02 * R[:, 0]]))
                 region = min(regions, key=lambda r: float(np.linalg.norm(r.centre_px - a)))
                 g = grasp_of_region(region)
-                if body == N.OBJ_BALL:
-                    assert g.round, seed
-                    continue
                 true = math.atan2(b[1] - a[1], b[0] - a[0])
                 err = abs(math.remainder(g.angle_rad - true, math.pi))
                 assert math.degrees(err) < 3.0, (body, seed, math.degrees(g.angle_rad),
@@ -179,8 +176,9 @@ def test_channel_order(layout_images: dict[float, np.ndarray]) -> None:
     for ra, rb in zip(a.regions, b.regions, strict=True):
         np.testing.assert_allclose(ra.centre_px, rb.centre_px)
         np.testing.assert_allclose(ra.mean_colour, rb.mean_colour[::-1])
-    # the most red region (V high, U low: the scene's red cylinder) is red in RGB order
-    red = min(a.regions, key=lambda r: r.mean_yuv[1] - r.mean_yuv[2])
+    # the most red region (V high, U near 0: the scene's red cylinder; orange has U far
+    # below 0) is red in RGB order
+    red = max(a.regions, key=lambda r: r.mean_yuv[2] - abs(r.mean_yuv[1]))
     assert red.mean_colour[0] > 2 * red.mean_colour[1]
 
 
