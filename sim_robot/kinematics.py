@@ -195,5 +195,38 @@ class ArmKinematics:
             elif r.pos_err_m + r.rot_err_rad < best.pos_err_m + best.rot_err_rad:
                 best = r
         if not ok:
-            return best
-        return min(ok, key=lambda r: float(np.abs(r.q - q_near).max()))
+            stepped = self._ik_by_steps(p_target, R_target, q_near, max_iter)
+            return best if stepped is None else self._unwound(stepped, q_near)
+        return self._unwound(min(ok, key=lambda r: float(np.abs(r.q - q_near).max())), q_near)
+
+    def _unwound(self, r: IkResult, q_near: np.ndarray, margin_rad: float = 0.15) -> IkResult:
+        """The same solution with each joint that turns more than a full turn (j4, j6 at
+        +-270 deg) taken a turn round when that keeps it ``margin_rad`` off its limits and
+        nearer ``q_near`` or off a limit it was near (a control unit refuses within a few
+        degrees of a limit)."""
+        q = r.q.copy()
+        for j in range(6):
+            lo, hi = self._lo[j] + margin_rad, self._hi[j] - margin_rad
+            if self._hi[j] - self._lo[j] <= 2.0 * math.pi:
+                continue
+            options = [q[j] + k * 2.0 * math.pi for k in (-1, 0, 1)]
+            inside = [v for v in options if lo <= v <= hi]
+            if inside:
+                q[j] = min(inside, key=lambda v: abs(v - q_near[j]))
+        return IkResult(q, r.converged, r.pos_err_m, r.rot_err_rad, r.iterations)
+
+    def _ik_by_steps(self, p_target: np.ndarray, R_target: np.ndarray, q_near: np.ndarray,
+                     max_iter: int, steps: int = 5) -> IkResult | None:  # fmt: skip
+        """Continuation: the target approached from the current hand position in
+        ``steps`` stages, each solved from the last (near the edge of the reach, damped
+        least squares from afar can settle in a local minimum that a short step avoids)."""
+        p0, _ = self.fk(q_near)
+        q = q_near
+        r = None
+        for k in range(1, steps + 1):
+            r = self.ik(p0 + (np.asarray(p_target, float) - p0) * k / steps, R_target, q,
+                        max_iter=max_iter)  # fmt: skip
+            if not r.converged:
+                return None
+            q = r.q
+        return r

@@ -89,11 +89,8 @@ def _digest(path: str) -> str:
             {"nx": 1, "ny": 2, "nz": 2},
             r"only 4 of 4 places gave the hand tip in both images; need at least 6",
         ),
-        (
-            {"nx": 1, "ny": 2, "nz": 3},  # 6 places (the minimum), all on one plane
-            r"degenerate calibration set: the 3D samples are coplanar .*add samples off the"
-            r" plane",
-        ),
+        # A coplanar set (e.g. nx=1) is refused by the DLT the same way: tests/unit/vs/test_dlt.py
+        # (16 s of arm motion here for the same path as the case above).
         ({"samples": 7}, r"parameter samples must be one of \[8, 45, 225\].*got 7"),
         (
             {"samples": 8, "x1": 0.55, "x2": 0.56},

@@ -12,20 +12,25 @@ from sim_robot import names as N
 from sim_robot.kinematics import ArmKinematics
 from sim_robot.scene import SceneConfig, nominal_arm_model
 from vservo.cell import GRASP, OBJECTS_AREA, WORKING_SPACE
-from vservo.lab.table_layout import default_layout, layout_problems, random_layout
+from vservo.lab.table_layout import (
+    DEFAULT_GROWTH_M,
+    default_layout,
+    layout_problems,
+    random_layout,
+)
 
 
 def test_default_layout_is_graspable() -> None:
     lay = default_layout()
     assert set(lay) == set(N.TABLE_OBJECTS)
-    assert layout_problems(lay) == {}
+    assert layout_problems(lay, growth_m=DEFAULT_GROWTH_M) == {}
 
 
 def test_a_neighbour_in_the_way_is_named() -> None:
     lay = default_layout()
     x, y, _ = lay[N.PEG_CUBOID_FLAT]
     lay[N.OBJ_BLOCK] = (x - 0.045, y, 0.0)  # touching it
-    problems = layout_problems(lay)
+    problems = layout_problems(lay, growth_m=DEFAULT_GROWTH_M)
     assert any("touch" in v and N.OBJ_BLOCK in k + v for k, v in problems.items()), problems
 
 

@@ -150,6 +150,34 @@ def experiment_calibration(
     raise typer.Exit(0 if ok else 1)
 
 
+@experiment_app.command("grasping")
+def experiment_grasping(
+    trials: Annotated[int, typer.Option(help="randomised tables, every object per table")] = 20,
+    seed: Annotated[int, typer.Option(help="seed of the layouts and light levels")] = 0,
+    light: Annotated[str, typer.Option(help="light level range LO,HI (1.0 nominal)")] = "0.5,1.5",
+    objects: Annotated[int, typer.Option(help="objects per table, of the seven")] = 5,
+    connect: Annotated[str, typer.Option(help="use a running cell instead of starting one")] = "",
+    cell: CellOpt = "sim",
+    runs: Runs = "runs",
+) -> None:
+    """Grasp every object of randomised tables (Section 6); success per shape vs truth."""
+    from vservo.lab.grasping_exp import run_grasping
+
+    lo_hi = _csv(light, float, "--light", "two numbers like 0.5,1.5")
+    if len(lo_hi) != 2 or not 0 < lo_hi[0] <= lo_hi[1] <= 3:
+        raise typer.BadParameter("--light must be LO,HI with 0 < LO <= HI <= 3")
+    if trials < 1:
+        raise typer.BadParameter("--trials must be at least 1")
+    if not 1 <= objects <= 7:
+        raise typer.BadParameter("--objects must be 1..7")
+    run_dir = make_run_dir(runs, "experiment-grasping")
+    res = run_grasping(run_dir, trials, seed, connect or None, cell, (lo_hi[0], lo_hi[1]),
+                       objects, console)  # fmt: skip
+    console.print(f"results: {run_dir}/grasping.md (.json)")
+    ok = all(o["grasped"] for t in res["trials"] for o in t["objects"])
+    raise typer.Exit(0 if ok else 1)
+
+
 @experiment_app.command("detection")
 def experiment_detection(
     conditions: Annotated[

@@ -37,10 +37,17 @@ from vservo.vision.grasp import long_edge_angles
 __all__ = ["Layout", "default_layout", "graspable_plans", "layout_problems", "random_layout"]
 
 Layout = dict[str, tuple[float, float, float]]
-SEEN_GROWTH_M = 0.012
+SEEN_GROWTH_M = 0.02
 """The footprint check here is on the true outlines; the job's is on the regions seen from
 above, larger by the objects' sides in perspective and the segmentation (up to ~10 mm at
-the area's corners): a layout counts as graspable only with this much to spare."""
+the area's corners, and the job's plan follows the seen outline): a random layout counts
+as graspable only with this much to spare (12 mm was not enough in 1 of 14 grasps)."""
+DEFAULT_GROWTH_M = 0.012
+"""The cell's default layout (all seven objects: they do not fit with 20 mm) is checked
+with this; measured on the cell: 7 of 7 grasped at the first attempt."""
+REACH_SPARE_M = 0.01
+"""The grasp must also be reachable this much farther from the base (the job's plan is a
+few millimetres off the true one; near the edge of the reach that decides)."""
 TRANSIT_M = 0.22
 """As the grasp job moves over the objects (services.controller.jobs.grasping)."""
 _BY_NAME = {o.name: o for o in TABLE_OBJECTS}
@@ -75,13 +82,19 @@ def _reachable(p: GraspPlan, q_park: np.ndarray) -> bool:
     if key not in _REACH:
         kin = _kinematics()
         R = quat_matrix(p.quat_tip_base)
-        _REACH[key] = all(kin.ik_nearest(t, R, q_park).converged
-                          for t in (p.above(TRANSIT_M - GRASP.height_m), p.tip_base_m))  # fmt: skip
+        # As the arm driver solves them: the transit from the park pose, the way down from
+        # the transit's joints.
+        over = kin.ik_nearest(p.above(TRANSIT_M - GRASP.height_m), R, q_park)
+        radial = np.array([p.tip_base_m[0], p.tip_base_m[1], 0.0])
+        farther = p.tip_base_m + REACH_SPARE_M * radial / float(np.linalg.norm(radial))
+        _REACH[key] = over.converged and all(
+            kin.ik_nearest(t, R, over.q).converged for t in (p.tip_base_m, farther))
     return _REACH[key]
 
 
 def graspable_plans(name: str, layout: Mapping[str, tuple[float, float, float]],
-                    first_only: bool = False) -> tuple[list[GraspPlan], list[str]]:  # fmt: skip
+                    first_only: bool = False, growth_m: float = SEEN_GROWTH_M
+                    ) -> tuple[list[GraspPlan], list[str]]:  # fmt: skip
     """The reachable free grasps of ``name`` in ``layout``, and why the others are not."""
     obj = _BY_NAME[name]
     outline = outline_base(obj, layout[name])
@@ -93,7 +106,7 @@ def graspable_plans(name: str, layout: Mapping[str, tuple[float, float, float]],
         edges = [np.array([math.cos(a), math.sin(a)]) for a in long_edge_angles(outline)]
     others = [outline_base(_BY_NAME[n], p) for n, p in layout.items() if n != name]
     plans, why = plans_on_table(outline, centre, table_directions(centre, edges), others, z,
-                                margin_m=FOOTPRINT_MARGIN_M + SEEN_GROWTH_M)  # fmt: skip
+                                margin_m=FOOTPRINT_MARGIN_M + growth_m)  # fmt: skip
     q_park = _park_q()
     ok = []
     for p in plans:
@@ -115,7 +128,8 @@ def _park_q() -> np.ndarray:
 
 
 def layout_problems(layout: Mapping[str, tuple[float, float, float]],
-                    min_gap_m: float = 0.025) -> dict[str, str]:  # fmt: skip
+                    min_gap_m: float = 0.025, growth_m: float = SEEN_GROWTH_M
+                    ) -> dict[str, str]:  # fmt: skip
     """Object -> why it cannot be grasped (or overlaps another), for each that cannot."""
     out: dict[str, str] = {}
     names = list(layout)
@@ -130,7 +144,7 @@ def layout_problems(layout: Mapping[str, tuple[float, float, float]],
         if not OBJECTS_AREA.contains_xy(np.array(layout[n][:2]), _radius(n)):
             out[n] = "outside the objects area"
             continue
-        plans, why = graspable_plans(n, layout, first_only=True)
+        plans, why = graspable_plans(n, layout, first_only=True, growth_m=growth_m)
         if not plans:
             out[n] = "; ".join(why)
     return out
@@ -141,34 +155,46 @@ def _radius(name: str) -> float:
 
 
 def random_layout(rng: np.random.Generator, names: Sequence[str] | None = None,
-                  tries: int = 400) -> Layout:  # fmt: skip
-    """A graspable layout of ``names`` (default: all) at random places and yaws in the
-    objects area; objects are added one at a time, each re-drawn until the layout so far
-    stays graspable. RuntimeError after ``tries`` draws of one object."""
+                  tries: int = 60, restarts: int = 30, pick: int | None = None
+                  ) -> Layout:  # fmt: skip
+    """A graspable layout of ``names`` (default: all; ``pick``: that many of them drawn at
+    random) at random places and yaws in the objects area. The objects are added one at a
+    time, the largest first, each re-drawn up to ``tries`` times until the layout so far
+    stays graspable; a table that fills up so that the next one has no place is begun
+    again (up to ``restarts`` times, then RuntimeError)."""
     names = list(names or _BY_NAME)
+    if pick is not None:
+        names = [str(n) for n in rng.choice(names, size=min(pick, len(names)), replace=False)]
+    order = sorted(names, key=lambda n: -_radius(n))
     (cx, cy), (sx, sy) = OBJECTS_AREA.centre_base_m, OBJECTS_AREA.size_m
-    layout: Layout = {}
-    for n in names:
-        r = _radius(n)
-        for _ in range(tries):
-            pose = (float(rng.uniform(cx - sx / 2 + r, cx + sx / 2 - r)),
-                    float(rng.uniform(cy - sy / 2 + r, cy + sy / 2 - r)),
-                    float(rng.uniform(-180.0, 180.0)))  # fmt: skip
-            if not layout_problems(layout | {n: pose}):
-                layout[n] = pose
+    stuck = ""
+    for _ in range(restarts):
+        layout: Layout = {}
+        for n in order:
+            r = _radius(n)
+            for _ in range(tries):
+                pose = (float(rng.uniform(cx - sx / 2 + r, cx + sx / 2 - r)),
+                        float(rng.uniform(cy - sy / 2 + r, cy + sy / 2 - r)),
+                        float(rng.uniform(-180.0, 180.0)))  # fmt: skip
+                if not layout_problems(layout | {n: pose}):
+                    layout[n] = pose
+                    break
+            else:
+                stuck = f"{n} (placed: {', '.join(layout)})"
                 break
         else:
-            raise RuntimeError(f"no graspable place for {n} after {tries} draws "
-                               f"(placed: {', '.join(layout)})")  # fmt: skip
-    return layout
+            return {n: layout[n] for n in names}
+    raise RuntimeError(f"no graspable layout after {restarts} tables; the last stuck at {stuck}")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m vservo.lab.table_layout", description=__doc__)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--objects", type=int, default=5, help="objects on the table (of 7)")
     args = ap.parse_args(argv)
-    print("default layout:", layout_problems(default_layout()) or "every object graspable")
-    lay = random_layout(np.random.default_rng(args.seed))
+    print("default layout:", layout_problems(default_layout(), growth_m=DEFAULT_GROWTH_M)
+          or "every object graspable")
+    lay = random_layout(np.random.default_rng(args.seed), pick=args.objects)
     ax, ay = OBJECTS_AREA.centre_base_m
     for n, (x, y, yaw) in lay.items():
         print(f"    {n}: ({x - ax:+.3f}, {y - ay:+.3f}, {yaw:.0f}),")

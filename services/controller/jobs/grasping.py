@@ -125,10 +125,21 @@ class Grasper:
         c = self.ctx.client
         plan = None
         for p in plans:
+            q = p.quat_tip_base.tolist()
+            over = p.above(TRANSIT_M - self.spec.height_m)
             try:
-                c.move_to(p.above(TRANSIT_M - self.spec.height_m), p.quat_tip_base.tolist())
+                c.move_to(over, q)
             except CommandRejected as exc:
                 a.refused.append(f"fingers at {p.turn_deg:+.0f} deg: {exc}")
+                continue
+            c.gripper(min(p.opening_m, self.spec.max_opening_m))
+            try:  # the way down may be out of reach, or blocked, where the way over was not
+                c.move_to(p.above(self.spec.approach_m), q)
+                c.move_to(p.tip_base_m, q, speed_scale=DESCENT_SPEED)
+            except CommandRejected as exc:
+                a.refused.append(f"fingers at {p.turn_deg:+.0f} deg, coming down: {exc}")
+                c.stop()
+                c.move_to(over, q, speed_scale=DESCENT_SPEED)
                 continue
             plan = p
             break
@@ -138,9 +149,6 @@ class Grasper:
             return a, None
         a.plan = _plan_record(plan)
         q = plan.quat_tip_base.tolist()
-        c.gripper(min(plan.opening_m, self.spec.max_opening_m))
-        c.move_to(plan.above(self.spec.approach_m), q)
-        c.move_to(plan.tip_base_m, q, speed_scale=DESCENT_SPEED)
         closed = c.gripper(0.0)
         width = float(closed.arm.gripper_width_m) if closed.arm else 0.0
         a.width_mm = 1e3 * width

@@ -10,25 +10,12 @@ import math
 import numpy as np
 import pytest
 
+from tests.unit.calib.overhead_camera import overhead_camera as _camera
+from tests.unit.calib.overhead_camera import project as _project
 from vservo.calib.overhead import estimate_overhead, load_overhead
 from vservo.cell import MARKER, OBJECTS_AREA
 from vservo.cell.handling import quat_matrix, yaw_quat
 from vservo.errors import CalibrationError
-
-
-def _camera() -> np.ndarray:
-    """A camera 1 m above the objects area looking down (12 mm, 10 um pixels), tilted 3 deg."""
-    f = 0.012 / 1e-5
-    K = np.array([[f, 0, 320.0], [0, f, 240.0], [0, 0, 1]])
-    a = math.radians(3.0)
-    R = np.array([[0, -1, 0], [-math.cos(a), 0, math.sin(a)], [-math.sin(a), 0, -math.cos(a)]])
-    C = np.array([0.5, 0.45, 1.0])
-    return K @ np.column_stack([R, -R @ C])
-
-
-def _project(P: np.ndarray, X: np.ndarray) -> np.ndarray:
-    x = np.column_stack([X, np.ones(len(X))]) @ P.T
-    return x[:, :2] / x[:, 2:3]
 
 
 @pytest.mark.parametrize("seed", range(5))

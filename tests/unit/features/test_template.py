@@ -52,7 +52,9 @@ def test_acquired_template_is_used_and_holds(grid_shots: list[Shot]) -> None:
     assert tpl.width_px == pytest.approx(r.finger_width_px)
     again = det.detect(centre.img)
     assert "acquired template" in again.reason and "NCC (1.00" in again.reason
-    assert np.hypot(again.x_px - r.x_px, again.y_px - r.y_px) < 1e-9
+    # The template only seeds the search; the boundaries are refined from there, which
+    # leaves a few hundredths of a pixel to where the search began (issue 10's sweep).
+    assert np.hypot(again.x_px - r.x_px, again.y_px - r.y_px) < 0.05
     # The same camera's other places, and under a changed light level.
     left = [s for s in grid_shots if s.cam == 0]
     check(C.plain(left), det)

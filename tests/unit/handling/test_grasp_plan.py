@@ -10,6 +10,8 @@ import math
 import numpy as np
 import pytest
 
+from tests.unit.calib.overhead_camera import overhead_camera as _camera
+from tests.unit.calib.overhead_camera import project
 from vservo.calib.overhead import OverheadCalibration
 from vservo.cell import GRASP
 from vservo.cell.handling import quat_matrix
@@ -18,17 +20,6 @@ from vservo.handling import SeenRegion, check_lifted, check_width, grasp_candida
 from vservo.handling.grasp_plan import footprint
 from vservo.vision.grasp import grasp_line
 
-
-def _camera() -> np.ndarray:
-    """1 m above (0.5, 0.45), looking down, tilted 3 deg (as tests/unit/calib's)."""
-    f = 0.012 / 1e-5
-    K = np.array([[f, 0, 320.0], [0, f, 240.0], [0, 0, 1]])
-    a = math.radians(3.0)
-    R = np.array([[0, -1, 0], [-math.cos(a), 0, math.sin(a)], [-math.sin(a), 0, -math.cos(a)]])
-    C = np.array([0.5, 0.45, 1.0])
-    return K @ np.column_stack([R, -R @ C])
-
-
 P = _camera()
 CAL = OverheadCalibration(M=P.tolist(), table_z_base_m=0.0, n_samples=12, rms_px=0.1,
                           max_px=0.2)  # fmt: skip
@@ -36,8 +27,7 @@ Z_GRASP = GRASP.height_m
 
 
 def _px(X: np.ndarray) -> np.ndarray:
-    x = np.column_stack([X, np.ones(len(X))]) @ P.T
-    return x[:, :2] / x[:, 2:3]
+    return project(P, X)
 
 
 def _outline(kind: str, size: tuple[float, float], yaw_deg: float, n: int = 64) -> np.ndarray:
