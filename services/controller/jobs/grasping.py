@@ -1,11 +1,11 @@
 """The arm's side of a grasp (Section 6): look from above, come down, close, check, lift.
 
 Everything the hand does is planned from the overhead image through the overhead
-calibration (:mod:`vservo.handling`) and checked without ground truth: the jaws' width
-after closing, the object seen lifted. One failed attempt is followed by a fresh look and
-one more (``retries``); an object that cannot be held is put down where it was taken
-(when it left the table at all) and the hand goes back to where the overhead camera sees
-the whole table.
+calibration (:mod:`vservo.handling`) and checked by what the cell itself measures: the
+jaws' width after closing, the object seen lifted. One failed attempt is followed by a
+fresh look and one more (``retries``); an object that cannot be held is put down where it
+was taken (when it left the table at all) and the hand goes back to where the overhead
+camera sees the whole table.
 
 Motions: from the park pose (the working-space centre, fingers down, clear of the overhead
 view) to ``transit_m`` above the object with the hand already turned (both ends high: the
