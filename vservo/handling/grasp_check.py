@@ -18,6 +18,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from vservo.cell.handling import GRASP, GraspSpec
@@ -69,19 +70,30 @@ def _same_colour(a: np.ndarray, b: np.ndarray) -> bool:
     return float(np.linalg.norm(a - b)) < tol
 
 
+def _area_without(r: SeenRegion, exclude: Sequence[tuple[np.ndarray, float]]) -> float:
+    """The region's area less that of every excluded blob (centre (2,), area) inside it."""
+    poly = np.asarray(r.polygon_px, np.float32).reshape(-1, 1, 2)
+    area = r.area_px
+    for centre, blob_area in exclude:
+        if cv2.pointPolygonTest(poly, (float(centre[0]), float(centre[1])), False) >= 0:
+            area -= blob_area
+    return max(area, 0.0)
+
+
 def check_lifted(before: SeenRegion, after: Sequence[SeenRegion],
-                 expected_px: np.ndarray | None = None) -> LiftCheck:  # fmt: skip
+                 expected_px: np.ndarray | None = None,
+                 exclude: Sequence[tuple[np.ndarray, float]] = ()) -> LiftCheck:  # fmt: skip
     """Whether ``before`` (the object on the table) is among ``after`` (the regions with
     the object lifted) as the lifted object, near ``expected_px`` (2,) (default: where it
-    stood)."""
+    stood). ``exclude``: blobs (centre (2,) px, area px) that are not the object -- the
+    gripper's marker ball, which merges with an object of a near hue beside it."""
     at = before.centre_px if expected_px is None else np.asarray(expected_px, float)
     near = [r for r in after if _same_colour(before.mean_uv, r.mean_uv)
             and float(np.linalg.norm(r.centre_px - at)) < _SEARCH_PX]  # fmt: skip
     if not near:
         return LiftCheck(False, 0.0, "no region of the object's colour near its place: hidden "
                                      "or gone, not seen lifted")  # fmt: skip
-    best = max(near, key=lambda r: r.area_px)
-    ratio = best.area_px / before.area_px
+    ratio = max(_area_without(r, exclude) for r in near) / before.area_px
     if ratio >= LIFTED_AREA_RATIO:
         return LiftCheck(True, ratio, "")
     if ratio <= SAME_SIZE_RATIO:

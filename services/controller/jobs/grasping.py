@@ -95,12 +95,24 @@ class Grasper:
         """The hand at the park pose, fingers down (the overhead camera sees the table)."""
         return self.ctx.client.move_to(PARK_BASE_M, FINGERS_DOWN_QUAT)
 
-    def look(self, not_before_ns: int) -> tuple[OverheadFeatures, list[SeenRegion]]:
-        """The objects in an overhead frame captured after ``not_before_ns``."""
-        f = self.ctx.client.overhead(not_before_ns, kinds=("objects",))
+    def look(self, not_before_ns: int, marker: bool = False
+             ) -> tuple[OverheadFeatures, list[SeenRegion]]:  # fmt: skip
+        """The objects in an overhead frame captured after ``not_before_ns`` (and the
+        gripper's marker, with ``marker``: the hand is over the table)."""
+        kinds = ("objects", "marker") if marker else ("objects",)
+        f = self.ctx.client.overhead(not_before_ns, kinds=kinds)
         if f.message:
             raise ServoError(f"overhead segmentation failed: {f.message}")
         return f, [SeenRegion.of(r) for r in f.regions if not r.touches_border]
+
+    def _lift_check(self, seen: SeenRegion, not_before_ns: int,
+                    expected_px: np.ndarray | None = None) -> LiftCheck:  # fmt: skip
+        """The lift check on a frame after ``not_before_ns``; the marker ball, when seen,
+        is taken out of any region it merged with (a purple object beside it)."""
+        f, after = self.look(not_before_ns, marker=True)
+        m = f.marker
+        blobs = [(np.array([m.x_px, m.y_px]), m.area_px)] if m is not None and m.found else []
+        return check_lifted(seen, after, expected_px=expected_px, exclude=blobs)
 
     def table_place(self, seen: SeenRegion) -> np.ndarray:
         """(2,) where a region stands on the table (its centre on the grasp plane)."""
@@ -159,8 +171,7 @@ class Grasper:
             self._let_go(plan, lifted=False)
             return a, None
         lift = c.move_to(plan.above(self.spec.lift_m), q, speed_scale=DESCENT_SPEED)
-        _, after = self.look(lift.done_ns)
-        check = check_lifted(seen, after)
+        check = self._lift_check(seen, lift.done_ns)
         if check.area_ratio == 0.0:
             check = self._check_at_nadir(seen, plan)
         a.lift_area_ratio = check.area_ratio
@@ -184,9 +195,8 @@ class Grasper:
         tip = np.array([*OBJECTS_AREA.centre_base_m, z])
         centre = tip + (plan.centre_base_m - plan.tip_base_m)
         moved = c.move_to(tip, q)
-        _, after = self.look(moved.done_ns)
         expected = self.cal.project(centre + [0.0, 0.0, 0.5 * self.spec.height_m])[0]
-        check = check_lifted(seen, after, expected_px=expected)
+        check = self._lift_check(seen, moved.done_ns, expected)
         log.info("lift check above the camera's foot: %s (area x %.2f)",
                  "lifted" if check.lifted else check.reason, check.area_ratio)  # fmt: skip
         c.move_to(plan.above(self.spec.lift_m), q)

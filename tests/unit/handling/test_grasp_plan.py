@@ -159,3 +159,15 @@ def test_lift_check() -> None:
     assert not gone.lifted and gone.area_ratio == 0.0
     far = check_lifted(before, [like(1240.0, 200.0)])
     assert not far.lifted
+
+
+def test_lift_check_takes_the_marker_out_of_a_merged_region() -> None:
+    before = _seen("rect", (0.040, 0.025), 0.0, (0.5, 0.45))
+    merged = SeenRegion(before.centre_px, before.polygon_px * 1.0, 0.0, False, 1060.0 + 400.0,
+                        before.mean_uv)  # fmt: skip
+    ball = (before.centre_px + [2.0, 0.0], 400.0)
+    assert check_lifted(before, [merged]).lifted  # the ball's area read as the lift
+    stayed = check_lifted(before, [merged], exclude=[ball])
+    assert not stayed.lifted and stayed.area_ratio == pytest.approx(1.06)
+    far_ball = (before.centre_px + [500.0, 0.0], 400.0)  # elsewhere: not subtracted
+    assert check_lifted(before, [merged], exclude=[far_ball]).lifted
