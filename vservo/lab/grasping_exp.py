@@ -106,6 +106,7 @@ def _trial(lb: Lab, rng: np.random.Generator, overhead: str, light: tuple[float,
             "tipped": bool(end[name][2] < start[name][2] - 0.005),
         })  # fmt: skip
     return {"trial": k, "light": round(level, 3), "job_ok": reply.ok,
+            "layout": {n: [round(v, 4) for v in p] for n, p in layout.items()},
             "job_message": reply.message[:2000], "seconds": round(took, 1),
             "objects": objects}  # fmt: skip
 
