@@ -194,7 +194,10 @@ class Grasper:
         z = float(plan.tip_base_m[2]) + self.spec.lift_m
         tip = np.array([*OBJECTS_AREA.centre_base_m, z])
         centre = tip + (plan.centre_base_m - plan.tip_base_m)
-        moved = c.move_to(tip, q)
+        try:
+            moved = c.move_to(tip, q)
+        except CommandRejected as exc:  # out of reach there: the object is put back down
+            return LiftCheck(False, 0.0, f"hidden at its place, and {exc}")
         expected = self.cal.project(centre + [0.0, 0.0, 0.5 * self.spec.height_m])[0]
         check = self._lift_check(seen, moved.done_ns, expected)
         log.info("lift check above the camera's foot: %s (area x %.2f)",
