@@ -61,21 +61,6 @@ def fresh() -> Iterator[CellHandle]:
     h.close()
 
 
-_CAL8: dict[str, str] = {}
-
-
-def _calibration(h: CellHandle, tmp_path_factory: pytest.TempPathFactory) -> str:
-    """One 8-sample calibration (no axes) for this module's cells, made on the first that
-    asks: they are the same cell (scene, arm, head at nominal), so its matrices hold for
-    each; each test then spends its time on its fault rather than on calibrating."""
-    if "path" not in _CAL8:
-        path = str(tmp_path_factory.mktemp("faults-cal") / "cal8.json")
-        reply = h.client.job("calibrate", {"samples": 8, "output": path, "axes": False})
-        assert reply.ok, reply.message
-        _CAL8["path"] = path
-    return _CAL8["path"]
-
-
 def _wait_moving(j: Joints, timeout_s: float = 10.0) -> None:
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline and not j.moving_now():
@@ -267,10 +252,13 @@ def test_stale_and_too_frequent_commands_are_refused(fresh: CellHandle) -> None:
 
 
 def test_a_camera_that_stops_ends_the_servo_task_with_a_clear_error(
-    fresh: CellHandle, tmp_path, tmp_path_factory
+    fresh: CellHandle, tmp_path, calibrated
 ) -> None:
+    # The shared cell's calibration: every cell of these tests is the same cell (scene,
+    # arm, head at nominal), so its matrices hold here; the test spends its time on its
+    # fault rather than on calibrating.
     h = fresh
-    cal = _calibration(h, tmp_path_factory)
+    cal, _ = calibrated
     from vservo.lab.lab import Lab
 
     lab = Lab(h.launcher.endpoint, h.launcher.cell, str(tmp_path))
@@ -325,7 +313,7 @@ def _out_of_view_is_not_found(h: CellHandle) -> None:
         h.client.head(pan_rad=pan0)
 
 
-def test_latency_bench_reports_a_slowed_stage_over_budget(tmp_path, tmp_path_factory) -> None:
+def test_latency_bench_reports_a_slowed_stage_over_budget(tmp_path, calibrated) -> None:
     """End to end: features slowed on purpose by 60 ms; the checker flags that stage."""
     from vservo.cell.latency import check, get_budget
     from vservo.lab.bench.latency import collect_cycles
@@ -336,7 +324,7 @@ def test_latency_bench_reports_a_slowed_stage_over_budget(tmp_path, tmp_path_fac
     try:
         lab = Lab(h.launcher.endpoint, h.launcher.cell, str(tmp_path))
         try:
-            cal = _calibration(h, tmp_path_factory)
+            cal, _ = calibrated
             samples = collect_cycles(lab, str(tmp_path), 4, calibration=cal)
         finally:
             lab.close()
@@ -365,7 +353,7 @@ would be tens of mm off (it starts 70 mm away)."""
 
 
 def test_killing_any_other_service_during_a_servo_task(
-    fresh: CellHandle, tmp_path, tmp_path_factory
+    fresh: CellHandle, tmp_path, calibrated
 ) -> None:
     """image_server, features, head_driver killed mid-task: the task ends with the error
     that names what is missing (or, for the head, converges), the arm is left at rest, and
@@ -373,7 +361,7 @@ def test_killing_any_other_service_during_a_servo_task(
     from vservo.lab.lab import Lab
 
     h = fresh
-    cal = _calibration(h, tmp_path_factory)
+    cal, _ = calibrated
     lab = Lab(h.launcher.endpoint, h.launcher.cell, str(tmp_path))
     seen = threading.Event()
     h.bus.subscribe(h.keys.servo_status, m.ServoStatus,
