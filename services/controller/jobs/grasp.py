@@ -24,15 +24,15 @@ from vservo.handling import SeenRegion
 
 __all__ = ["job_grasp"]
 
+
 def _choose(g: Grasper, regions: list[SeenRegion], params: Params) -> SeenRegion:
     if not regions:
         raise GraspError("no object on the table: the overhead camera sees no region")
     if "near_x_mm" in params or "near_y_mm" in params:
         want = 1e-3 * np.array([float_param(params, k, 0.0, -2000.0, 2000.0)
                                 for k in ("near_x_mm", "near_y_mm")])  # fmt: skip
-        best = min(regions, key=lambda r: float(np.linalg.norm(g.table_place(r) - want)))
-        d = float(np.linalg.norm(g.table_place(best) - want))
-        if d > 0.05:
+        best, d = g.nearest(regions, want, within_m=0.05)
+        if best is None:
             raise GraspError(f"no object within 50 mm of ({1e3 * want[0]:.0f}, "
                              f"{1e3 * want[1]:.0f}) mm: the nearest is {1e3 * d:.0f} mm "
                              f"away")  # fmt: skip

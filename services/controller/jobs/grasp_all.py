@@ -18,10 +18,6 @@ from vservo.errors import GraspError, ServoError
 
 __all__ = ["job_grasp_all"]
 
-_SAME_PLACE_M = 0.04
-"""An object counts as the one planned when it stands this near its first place."""
-
-
 def job_grasp_all(ctx: JobContext, params: Params) -> tuple[str, Params]:
     """Take every object on the table one after another, each put back where it stood.
 
@@ -39,12 +35,11 @@ def job_grasp_all(ctx: JobContext, params: Params) -> tuple[str, Params]:
     for i, place in enumerate(places):
         park = g.park()
         _, regions = g.look(park.done_ns)
-        near = [r for r in regions if np.linalg.norm(g.table_place(r) - place) < _SAME_PLACE_M]
-        if not near:
+        seen, _ = g.nearest(regions, place)
+        if seen is None:
             rows.append({"place_base_m": np.round(place, 4).tolist(), "held": False,
                          "attempts": 0, "reason": "no longer where it was"})  # fmt: skip
             continue
-        seen = min(near, key=lambda r: float(np.linalg.norm(g.table_place(r) - place)))
         attempts, plan = g.take_with_retry(seen, [r for r in regions if r is not seen],
                                            "grasp_all", retries)  # fmt: skip
         put_back = g.put_back(plan) if plan is not None else ""

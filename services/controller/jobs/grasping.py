@@ -16,6 +16,7 @@ slowly to the grasp; the reverse on the way out.
 from __future__ import annotations
 
 import logging
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -39,7 +40,7 @@ from vservo.handling import (
 )
 from vservo.runtime.client import CommandRejected
 
-__all__ = ["PARK_BASE_M", "Attempt", "Grasper"]
+__all__ = ["PARK_BASE_M", "SAME_PLACE_M", "Attempt", "Grasper"]
 
 log = logging.getLogger("vservo.controller")
 
@@ -49,6 +50,8 @@ TRANSIT_M = 0.22
 """Hand-tip height above the table for moving over the objects."""
 DESCENT_SPEED = 0.4
 """Speed scale of the last approach and of the lift."""
+SAME_PLACE_M = 0.04
+"""A region seen again counts as the same object when it stands this near its place."""
 SET_DOWN_EARLY_M = 0.012
 """How far above its goal a setting-down hand may stop (the object on the table)."""
 
@@ -117,6 +120,16 @@ class Grasper:
     def table_place(self, seen: SeenRegion) -> np.ndarray:
         """(2,) where a region stands on the table (its centre on the grasp plane)."""
         return self.cal.to_plane(seen.centre_px, self.z_table + self.spec.height_m)
+
+    def nearest(self, regions: list[SeenRegion], place: np.ndarray,
+                within_m: float = SAME_PLACE_M) -> tuple[SeenRegion | None, float]:  # fmt: skip
+        """The region standing nearest the table place ``place`` (2,) and its distance (m);
+        None when none is within ``within_m``."""
+        if not regions:
+            return None, math.inf
+        dist = [float(np.linalg.norm(self.table_place(r) - place)) for r in regions]
+        k = int(np.argmin(dist))
+        return (regions[k] if dist[k] < within_m else None), dist[k]
 
     # ---------------------------------------------------------------- taking
 
@@ -273,12 +286,11 @@ class Grasper:
             if k:
                 park = self.park()
                 _, regions = self.look(park.done_ns)
-                near = [r for r in regions
-                        if np.linalg.norm(self.table_place(r) - place) < 0.04]  # fmt: skip
-                if not near:
+                again, _ = self.nearest(regions, place)
+                if again is None:
                     attempts.append(Attempt(reason="the object is no longer where it was"))
                     break
-                seen = min(near, key=lambda r: float(np.linalg.norm(self.table_place(r) - place)))
+                seen = again
                 others = [r for r in regions if r is not seen]
             t0 = time.monotonic()
             try:
