@@ -100,6 +100,10 @@ class CellKeys:
     def features_overhead(self) -> str:
         return self._k("features/overhead")
 
+    @property
+    def features_inspect(self) -> str:
+        return self._k("features/inspect")
+
     # controller
     @property
     def servo_status(self) -> str:

@@ -104,14 +104,22 @@ HOLE_CIRCLE_SMALL = "hole_circle_small"
 HOLE_SQUARE = "hole_square"
 HOLE_RECTANGLE = "hole_rectangle"
 HOLE_TRIANGLE = "hole_triangle"
+HOLE_CROSS = "hole_cross"
+"""A distractor hole no peg fits (a plus sign)."""
+HOLE_ELL = "hole_ell"
+"""A distractor hole no peg fits (an L)."""
 BOARD_HOLES: tuple[str, ...] = (
     HOLE_CIRCLE_LARGE,
     HOLE_CIRCLE_SMALL,
     HOLE_SQUARE,
     HOLE_RECTANGLE,
     HOLE_TRIANGLE,
+    HOLE_CROSS,
+    HOLE_ELL,
 )
-"""Names of the dark inset geoms marking the hole openings (and of their sites, same name)."""
+"""Names of the dark inset geoms marking the hole openings (and of their sites, same name, at
+each opening's centre of area); a hole built of two boxes (cross, L) names its second box
+``<name>_2``."""
 
 # --- pegs and other objects (free bodies on the table) ---------------------------------------
 PEG_CYLINDER_SMALL = "peg_cylinder_small"

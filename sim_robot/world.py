@@ -312,7 +312,7 @@ class World:
             ws_centre_base_m=tuple(cfg.ws_centre_base_m),  # type: ignore[arg-type]
             ws_size_m=vec3(cfg.ws_size_m),
             light_scale=self.ph.light_level(),
-            bodies=[self._body(b) for b in names.TABLE_OBJECTS],
+            bodies=[self._body(b) for b in (*names.TABLE_OBJECTS, names.BOARD)],
         )
 
     def _body(self, name: str) -> BodyPose:

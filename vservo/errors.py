@@ -13,6 +13,7 @@ __all__ = [
     "ConfigError",
     "DriverError",
     "GraspError",
+    "InspectionError",
     "ProtocolError",
     "ServoError",
     "SingularJacobianError",
@@ -57,3 +58,8 @@ class UnknownNameError(VservoError, KeyError):
 
     def __str__(self) -> str:  # KeyError would quote the whole message otherwise
         return str(self.args[0])
+
+
+class InspectionError(VservoError):
+    """The held object could not be inspected (fingers not found, the object left the view,
+    no region between the fingers) or its shape matches no hole clearly enough."""

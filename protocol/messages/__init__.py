@@ -57,6 +57,15 @@ from protocol.messages.features import (
 )
 from protocol.messages.head import HeadCommand, HeadState, HeadStateMsg
 from protocol.messages.health import ErrorReply, Health, Ping
+from protocol.messages.inspection import (
+    INSPECT_ACTIONS,
+    BoardHole,
+    Fingers,
+    InspectAction,
+    InspectReply,
+    InspectRequest,
+    ShapeRegion,
+)
 from protocol.messages.overhead import (
     OVERHEAD_KINDS,
     OverheadFeatures,
@@ -96,6 +105,8 @@ ALL_MESSAGES: tuple[type[Message], ...] = (
     SpotReferenceReply,
     OverheadRequest,
     OverheadFeatures,
+    InspectRequest,
+    InspectReply,
     ServoStatus,
     Calibrated,
     JobRequest,
@@ -114,6 +125,7 @@ ALL_MESSAGES: tuple[type[Message], ...] = (
 __all__ = [
     "ALL_MESSAGES",
     "FINGER_END_KINDS",
+    "INSPECT_ACTIONS",
     "MAX_IMAGE_SIDE_PX",
     "MAX_LIST",
     "OVERHEAD_KINDS",
@@ -126,6 +138,7 @@ __all__ = [
     "ArmGoal",
     "ArmState",
     "ArmStateMsg",
+    "BoardHole",
     "BodyPose",
     "Calibrated",
     "CalibratedCamera",
@@ -135,6 +148,7 @@ __all__ = [
     "CommandStatus",
     "ErrorReply",
     "Features",
+    "Fingers",
     "Gripper",
     "GripperGoal",
     "HeadCommand",
@@ -144,6 +158,9 @@ __all__ = [
     "Header",
     "Health",
     "Image",
+    "InspectAction",
+    "InspectReply",
+    "InspectRequest",
     "JobReply",
     "JobRequest",
     "Joints6",
@@ -164,6 +181,7 @@ __all__ = [
     "PointFeature",
     "Quat",
     "ServoStatus",
+    "ShapeRegion",
     "SimActuate",
     "SimControl",
     "SimJoints",

@@ -40,6 +40,8 @@ from protocol.messages import (
     Features,
     HeadState,
     Image,
+    InspectReply,
+    InspectRequest,
     MeasureRequest,
     OverheadFeatures,
     OverheadRequest,
@@ -52,6 +54,7 @@ from protocol.messages import (
 from services.features.cameras import CameraDetectors
 from services.features.config import FeaturesConfig
 from services.features.handtip import TemplateError
+from services.features.inspection import InspectionSteps
 from services.features.overhead import measure_overhead
 from services.features.spot_gate import SpotGate
 from services.features.types import PointResult
@@ -80,6 +83,7 @@ class FeaturesService(Service):
         self._last_seq: int | None = None
         self._measuring = 0
         self._count_lock = threading.Lock()
+        self.inspection = InspectionSteps()
 
     def setup(self) -> None:
         self.pub = self.bus.publisher(self.keys.features, "state")
@@ -95,6 +99,7 @@ class FeaturesService(Service):
             self.keys.features_spot_reference, SpotReferenceRequest, self.on_spot_reference
         )
         self.bus.serve(self.keys.features_overhead, OverheadRequest, self.on_overhead)
+        self.bus.serve(self.keys.features_inspect, InspectRequest, self.on_inspect)
 
     def _camera(self, cam: int, image: Image, kinds: tuple[str, ...] | list[str],
                 head: HeadState | None = None) -> tuple[list[PointFeature], dict[str, float]]:
@@ -118,6 +123,11 @@ class FeaturesService(Service):
             points.append(PointFeature(kind=kind, camera=cam, found=r.found, x_px=r.x_px,
                                        y_px=r.y_px, confidence=r.confidence,
                                        reason=r.reason[:4000]))
+            if kind == "hand_tip" and r.found:
+                # The fingers' width and direction: Section 7's scalar servos.
+                scalars[f"finger_width_px_{cam}"] = r.finger_width_px
+                scalars[f"finger_gap_px_{cam}"] = r.gap_px
+                scalars[f"hand_direction_rad_{cam}"] = r.direction_rad
             if kind == "hand_tip" and r.found and len(r.finger_ends_px) == 4:
                 # For the stereo consumer's perspective correction (vservo.vs.perspective).
                 for k, end in enumerate(FINGER_END_KINDS):
@@ -302,3 +312,23 @@ class FeaturesService(Service):
             self.bus.count("overhead_segmented" if not out.message else "overhead_unsegmented")
         return out
 
+    def on_inspect(self, req: InspectRequest) -> InspectReply:
+        """One step of the shape inspection on camera ``req.camera``'s image of a frame
+        captured after ``req.not_before_ns`` (:mod:`services.features.inspection`)."""
+        with self._on_request():
+            frame = self._capture(req.not_before_ns, req.timeout_s)
+            trace = [*frame.header.trace, Stamp(stage="features_rx", stamp_ns=time.time_ns())]
+            img = self._grey(frame.left if req.camera == 0 else frame.right)
+            tip = None
+            if req.action in ("pattern_view", "view"):
+                tip = self.detectors.hand_tip(req.camera, img)
+            reply = InspectReply(
+                header=self.bus.header(stamp_ns=frame.header.stamp_ns, trace=trace,
+                                       stage="features"),
+                action=req.action, ok=False, message="", capture_ns=frame.header.stamp_ns,
+            )  # fmt: skip
+            out = self.inspection.step(req, img, tip, reply)
+        self.bus.count(f"inspect_{req.action}_{'ok' if out.ok else 'refused'}")
+        if not out.ok:
+            log.warning("inspection step refused: %s", out.message)
+        return out

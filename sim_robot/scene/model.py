@@ -24,7 +24,7 @@ import mujoco
 from sim_robot import names as N
 from sim_robot.kinematic_error import KinematicError
 from sim_robot.scene.arm import GRIPPER_MAX_OPENING_M, arm_xml, wedge_vertices
-from sim_robot.scene.board import board_xml
+from sim_robot.scene.board import TRIANGLE_HOLE_SIDE_M, board_xml
 from sim_robot.scene.config import SceneConfig
 from sim_robot.scene.head import camera_attrs, head_xml
 from sim_robot.scene.layout import fmt as _f
@@ -143,7 +143,7 @@ def build_scene_xml(cfg: SceneConfig, arm_error: KinematicError | None = None) -
              rgb2="0.86 0.86 0.86" width="16" height="16"/>
 {_materials(cfg)}
     <mesh name="finger_wedge" vertex="{wedge_vertices(cfg.finger_end_face_m)}"/>
-    <mesh name="hole_triangle" vertex="{prism_vertices(0.050, 0.0005)}"/>
+    <mesh name="hole_triangle" vertex="{prism_vertices(TRIANGLE_HOLE_SIDE_M, 0.0005)}"/>
     <mesh name="prism" vertex="{prism_vertices(PRISM_SIDE_M, PRISM_HALF_HEIGHT_M)}"/>
     <mesh name="hexagon" vertex="{ngon_prism_vertices(HEXAGON_RADIUS_M, PRISM_HALF_HEIGHT_M, 6)}"/>
   </asset>

@@ -93,27 +93,53 @@ def _body(t: object, name: str) -> np.ndarray:
     return np.array(next(b.p_base_m for b in t.bodies if b.name == name))  # type: ignore[attr-defined]
 
 
-def test_grasp_takes_an_object_lifts_it_and_puts_it_back(
-    cell: CellHandle, overhead: tuple[OverheadCalibration, dict], tmp_path
+def test_inspect_grasps_views_describes_matches_and_puts_back(
+    cell: CellHandle, calibrated, overhead: tuple[OverheadCalibration, dict], tmp_path
 ) -> None:
-    """The flat cuboid (40 x 25 mm) taken from the side by its long edge at the a-priori
-    height, checked by the jaws' width and the overhead view, set down where it stood;
-    the true object (evaluation only) was lifted and is back within a few millimetres."""
-    from sim_robot import names as N
+    """Sections 6-7 on the real services: the flat cuboid (40 x 25 mm) taken from the side
+    by its long edge at the a-priori height, checked by the jaws' width and the overhead
+    view; carried onto the left camera's estimated optical axis, approached on the finger
+    width to the viewing set-up's Q*, turned until the fingers stand vertical; its face cut
+    out against the background and described; the board's holes described from the board
+    view; the rectangle hole chosen; the cuboid set down where it stood. Ground truth
+    (evaluation only): the cuboid was really lifted and is back within a few millimetres,
+    and the chosen hole's measured centre is the rectangle's."""
+    import json
 
+    from sim_robot import names as N
+    from vservo.cell import INSPECTION
+    from vservo.lab.inspection_exp import true_hole
+
+    cal, _ = calibrated
     path = str(overhead[1]["path"])
     name = N.PEG_CUBOID_FLAT
     t0 = cell.truth.latest()
     p0 = _body(t0, name)
-    reply = cell.client.job("grasp", {"overhead": path, "near_x_mm": 1e3 * float(p0[0]),
-                                      "near_y_mm": 1e3 * float(p0[1])},
-                            run_dir=str(tmp_path), timeout_s=120)  # fmt: skip
+    reply = cell.client.job("inspect", {"overhead": path, "calibration": cal,
+                                        "near_x_mm": 1e3 * float(p0[0]),
+                                        "near_y_mm": 1e3 * float(p0[1])},
+                            run_dir=str(tmp_path), timeout_s=300)  # fmt: skip
+    with open(tmp_path / "inspect.json") as fh:
+        rec = json.load(fh)
+    print(f"summary: {dict(reply.summary)}; match {rec.get('match')}; timing "
+          f"{rec.get('timing_s')}; view {rec.get('view', {}).get('notes')}")
     assert reply.ok, reply.message
     s = dict(reply.summary)
-    print(f"summary: {s}")
-    assert s["held"] and s["attempts"] == 1, s
-    assert abs(s["width_mm"] - 25.0) < 2.0, s  # the jaws closed on its 25 mm side
-    assert s["lift_area_ratio"] > 1.1, s
+    grasp = rec["grasp"][-1]
+    assert grasp["ok"] and abs(grasp["width_mm"] - 25.0) < 2.0, grasp  # across its 25 mm side
+    # The approach ends at Q* (or at the near end of the field of sharp view) ...
+    q_star = rec["setup"]["q_star_px"]
+    last = rec["approach"][-1]
+    assert abs(last["q"] - q_star) <= INSPECTION.width_tolerance_px + 0.05 or \
+        abs(last["step"]) < 1e-3, (last, q_star)
+    # ... and the turn with the fingers vertical in the image.
+    assert abs(rec["standardise"][-1]["q"]) <= INSPECTION.tilt_tolerance_rad, rec["standardise"]
+    assert len(rec["holes"]) == len(N.BOARD_HOLES), rec["holes"]
+    chosen, off_m = true_hole([1e-3 * s["centre_x_mm"], 1e-3 * s["centre_y_mm"]])
+    print(f"chose {chosen} ({1e3 * off_m:.1f} mm from its true centre), peg mean radius "
+          f"{s['peg_radius_mm']} mm, margin {s['margin']}")
+    assert chosen == N.HOLE_RECTANGLE and off_m < 0.003, (chosen, off_m)
+    assert s["margin"] >= 0.05, s
     with cell.truth.lock:
         states = [t for t in cell.truth.states if t.header.stamp_ns >= t0.header.stamp_ns]
     z = np.array([_body(t, name)[2] for t in states])
@@ -122,8 +148,11 @@ def test_grasp_takes_an_object_lifts_it_and_puts_it_back(
     moved = 1e3 * float(np.linalg.norm(p1[:2] - p0[:2]))
     print(f"lifted {1e3 * (z.max() - p0[2]):.0f} mm; put back {moved:.1f} mm from where it stood")
     assert moved < 5.0 and abs(p1[2] - p0[2]) < 0.001
+    head = cell.client.head_state()  # the head as the calibration left it
+    assert head.focal_length_m[0] == pytest.approx(0.017, abs=1e-5), head
     # Bad input: no object there, no calibration file; nothing moves the object.
     reply = cell.client.job("grasp", {"overhead": path, "near_x_mm": 300.0, "near_y_mm": 700.0})
     assert not reply.ok and "no object within 50 mm" in reply.message, reply.message
-    reply = cell.client.job("grasp", {"overhead": str(tmp_path / "none.json")})
+    reply = cell.client.job("inspect", {"overhead": str(tmp_path / "none.json"),
+                                        "calibration": cal})  # fmt: skip
     assert not reply.ok and "calibrate_overhead" in reply.message, reply.message

@@ -100,6 +100,22 @@ def examples() -> dict[type, m.Message]:
             )],
             table_uv=(0.5, -0.2),
         ),
+        m.InspectRequest(header=hdr(), action="background", not_before_ns=5,
+                         setup_path="p.npz", opening_m=0.03, record_dir="images"),
+        m.InspectReply(
+            header=hdr(), action="board", ok=True, message="7 holes on the board", capture_ns=7,
+            fingers=m.Fingers(tip_px=(320.0, 270.0), direction_rad=1.57, finger_width_px=15.8,
+                              gap_px=48.2, confidence=0.96),
+            holes=[m.BoardHole(
+                index=0, centre_plate_m=(-0.042, -0.101), centre_px=(150.0, 200.0),
+                mean_radius_m=0.0225, area_m2=0.0016,
+                region=m.ShapeRegion(centre_px=(40.0, 45.0), area_px=6400.0,
+                                     equivalent_diameter_px=90.3,
+                                     contour_px=[(0.0, 0.0), (1.0, 0.0), (1.0, 1.0)],
+                                     features=[0.1] * 8, mean_radius_px=45.0),
+            )],
+            m_per_px=0.0005,
+        ),
         m.ServoStatus(header=hdr(), task="tour", cycle=1, q=[1.0], q_star=[2.0]),
         m.Calibrated(
             header=hdr(),

@@ -1,13 +1,17 @@
 """What every layer knows of the cell: the working space, the arm's box, the objects area and
 the gripper's calibration marker, the latency budgets."""
 
+from vservo.cell.board import BOARD_PLATE_SIZE_M as BOARD_PLATE_SIZE_M
+from vservo.cell.board import BOARD_VIEW as BOARD_VIEW
 from vservo.cell.handling import (
     FINGERS_DOWN_QUAT,
     GRASP,
     HANDLING_BOX,
+    INSPECTION,
     MARKER,
     OBJECTS_AREA,
     GraspSpec,
+    InspectionSpec,
     Marker,
     ObjectsArea,
 )
@@ -19,10 +23,12 @@ __all__ = [
     "FINGERS_DOWN_QUAT",
     "GRASP",
     "HANDLING_BOX",
+    "INSPECTION",
     "MARKER",
     "OBJECTS_AREA",
     "WORKING_SPACE",
     "GraspSpec",
+    "InspectionSpec",
     "Marker",
     "ObjectsArea",
     "WorkingSpace",

@@ -182,6 +182,43 @@ def matrix_quat(R: np.ndarray) -> np.ndarray:
     return -out if out[0] < 0 else out
 
 
+@dataclass(frozen=True)
+class InspectionSpec:
+    """The viewing set-up of the shape inspection (Section 7) and its servo loops.
+
+    The camera zooms in for the inspection: at the calibration's 17 mm the cell's pegs
+    (25-45 mm across) image at 25-40 px from the field of sharp view, too few for a shape
+    descriptor (:mod:`vservo.vision.ar_shape` needs ~44 px); at 30 mm they image at
+    45-75 px. The calibrated optical axis is kept (a zoom lens turning about its principal
+    point; a real lens's axis wanders a little, which the face-on-axis servo does not need
+    to know), and the focus follows the face's depth along it."""
+
+    camera: int = 0
+    zoom_m: float = 0.030
+    """The inspection's focal length (the head's longest)."""
+    near_margin_m: float = 0.02
+    """The standard view's face stands this far inside the near end of the reachable
+    stretch of the field of sharp view."""
+    box_margin_m: float = 0.01
+    """The hand tip stays this far inside the arm driver's box along the axis."""
+    servo_factor_m_per_px: float = 0.10
+    """s of the approach (Jacobian 1): the step along the axis per px of finger-width error.
+    The true gain is s times |dQ/dZ|, measured ~6.7 px/m over the stretch (1.25-1.5 m at
+    30 mm; Q / Z would say 12, the servo's record says less): ~0.67 per cycle."""
+    width_tolerance_px: float = 0.1
+    """The approach stops when the finger width is this near Q* (~8 mm of depth)."""
+    max_step_m: float = 0.15
+    rotate_factor: float = 1.0
+    """s of the standardising turn (Jacobian 1: radians of turn per radian of tilt)."""
+    tilt_tolerance_rad: float = 0.003
+    max_cycles: int = 25
+    out_of_view_y_m: float = 0.25
+    """For the background the hand moves sideways to this base y (same x, z, same turn):
+    the whole arm leaves the zoomed view there; the arm's foot column stays in both."""
+
+
+INSPECTION = InspectionSpec()
+
 OBJECTS_AREA = ObjectsArea()
 GRASP = GraspSpec()
 FINGERS_DOWN_QUAT = (0.0, 0.0, 1.0, 0.0)

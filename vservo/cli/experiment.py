@@ -178,6 +178,32 @@ def experiment_grasping(
     raise typer.Exit(0 if ok else 1)
 
 
+@experiment_app.command("inspection")
+def experiment_inspection(
+    trials: Annotated[int, typer.Option(help="randomised tables, every peg per table")] = 20,
+    seed: Annotated[int, typer.Option(help="seed of the layouts, orders and light levels")] = 0,
+    light: Annotated[str, typer.Option(help="light level range LO,HI (1.0 nominal)")] = "0.5,1.5",
+    connect: Annotated[str, typer.Option(help="use a running cell instead of starting one")] = "",
+    cell: CellOpt = "sim",
+    runs: Runs = "runs",
+) -> None:
+    """Grasp, view, describe and match every peg of randomised tables (Section 7); grasp
+    success, correct hole and time per peg vs truth, with the Hu / matchShapes peers."""
+    from vservo.lab.inspection_exp import run_inspection
+
+    lo_hi = _csv(light, float, "--light", "two numbers like 0.5,1.5")
+    if len(lo_hi) != 2 or not 0 < lo_hi[0] <= lo_hi[1] <= 3:
+        raise typer.BadParameter("--light must be LO,HI with 0 < LO <= HI <= 3")
+    if trials < 1:
+        raise typer.BadParameter("--trials must be at least 1")
+    run_dir = make_run_dir(runs, "experiment-inspection")
+    res = run_inspection(run_dir, trials, seed, connect or None, cell, (lo_hi[0], lo_hi[1]),
+                         console=console)  # fmt: skip
+    console.print(f"results: {run_dir}/inspection.md (.json, _confusion.png, .rrd)")
+    ok = all(o["correct"] and o["grasped"] for t in res["trials"] for o in t["objects"])
+    raise typer.Exit(0 if ok else 1)
+
+
 @experiment_app.command("detection")
 def experiment_detection(
     conditions: Annotated[

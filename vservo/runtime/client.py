@@ -29,6 +29,8 @@ from protocol.messages import (
     Gripper,
     HeadCommand,
     HeadState,
+    InspectReply,
+    InspectRequest,
     JobReply,
     JobRequest,
     Keepalive,
@@ -245,6 +247,26 @@ class CellClient:
         return self.bus.request(
             self.keys.features_spot_reference, req, SpotReferenceReply,
             timeout_s=timeout_s + 5.0, kind="state",
+        )  # fmt: skip
+
+    def inspect(self, action: str, not_before_ns: int = 0, setup_path: str = "",
+                opening_m: float = 0.0, camera: int = 0, record_dir: str = "",
+                timeout_s: float = 5.0) -> InspectReply:  # fmt: skip
+        """One step of the shape inspection on the features service (``action``: one of
+        :data:`protocol.messages.INSPECT_ACTIONS`); a refusal comes back as ``ok=False``."""
+        req = InspectRequest(
+            header=self.bus.header(stage="inspect"),
+            action=action,  # type: ignore[arg-type]
+            not_before_ns=not_before_ns,
+            camera=camera,
+            setup_path=setup_path,
+            opening_m=opening_m,
+            record_dir=record_dir,
+            timeout_s=timeout_s,
+        )
+        return self.bus.request(
+            self.keys.features_inspect, req, InspectReply, timeout_s=timeout_s + 5.0,
+            kind="state",
         )  # fmt: skip
 
     # ------------------------------------------------------------ jobs

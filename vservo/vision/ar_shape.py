@@ -70,6 +70,7 @@ __all__ = [
     "ar_distance",
     "largest_contour",
     "radius_sequence",
+    "smoothed_mask",
 ]
 
 
@@ -278,3 +279,20 @@ def ar_distance(a: ArShape, b: ArShape) -> float:
             f"{b.features.shape}; describe both with the same ArParams"
         )
     return float(np.linalg.norm(a.features - b.features))
+
+
+def smoothed_mask(mask: npt.ArrayLike, sigma_px: float) -> npt.NDArray[np.uint8]:
+    """(H + 2 m, W + 2 m) uint8: ``mask`` (H, W) padded by m = ceil(3 sigma) and cut at half
+    of its Gaussian blur of ``sigma_px``: straight edges stay, corners round and features
+    thinner than ~2 sigma (residue along a finger) vanish.
+
+    Two images of one shape at different resolutions (the peg seen at ~0.6 mm/px, a hole
+    rectified from an oblique view that resolves only ~1.7 mm/px across the plate) differ in
+    how round their corners come out, and the descriptor sees that; the same smoothing in
+    metres (sigma_px = sigma_m / scale) makes them comparable."""
+    m = (np.asarray(mask) != 0).astype(np.float32)
+    if not sigma_px > 0.0:
+        return m.astype(np.uint8)
+    pad = math.ceil(3.0 * sigma_px)
+    m = np.pad(m, pad)
+    return (cv2.GaussianBlur(m, (0, 0), float(sigma_px)) > 0.5).astype(np.uint8)

@@ -16,8 +16,9 @@ from the calibration), :func:`sized_features` appends a log-size term that tells
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -26,7 +27,7 @@ from vservo.vision.ar_shape import ArShape
 from vservo.vision.errors import NoMatchError, VisionError
 from vservo.vs.arrays import FloatArray, frozen
 
-__all__ = ["SIZE_WEIGHT", "Candidate", "HoleMatch", "nearest_hole", "sized_features"]
+__all__ = ["SIZE_WEIGHT", "Candidate", "HoleMatch", "choose_hole", "nearest_hole", "sized_features"]
 
 SIZE_WEIGHT = 1.0
 """Weight of log10(mean radius in m) in :func:`sized_features`: a 20 % larger radius adds
@@ -121,3 +122,68 @@ def nearest_hole(
         relative_margin=relative,
         candidates=tuple(cands),
     )
+
+
+def _fits(peg_radius_m: float, peg_extent_m: Sequence[float] | None,
+          hole: Mapping[str, Any]) -> bool:  # fmt: skip
+    """Whether the peg can go into the hole: its minimum-area rectangle's sides each
+    shorter than the hole's (where both are known), else its mean radius smaller."""
+    ext = hole.get("extent_m")
+    if peg_extent_m is not None and ext is not None and min(ext) > 0.0:
+        p = sorted((float(v) for v in peg_extent_m), reverse=True)
+        h = sorted((float(v) for v in ext), reverse=True)
+        return p[0] < h[0] and p[1] < h[1]
+    return float(hole["mean_radius_m"]) > peg_radius_m
+
+
+def choose_hole(peg_features: Sequence[float], peg_radius_m: float,
+                holes: Sequence[Mapping[str, Any]], min_margin: float,
+                weight: float = SIZE_WEIGHT, peg_extent_m: Sequence[float] | None = None,
+                ) -> dict[str, Any]:  # fmt: skip
+    """The hole for a peg among the board's: ``holes`` as measured (each with ``index``,
+    ``features``, ``mean_radius_m``, ``centre_plate_m``, optionally ``extent_m``). A hole
+    the peg cannot go into is left out (listed in ``too_small``: the peg's extents, its
+    minimum-area rectangle's sides, must each be shorter than the hole's; without extents
+    its mean radius smaller); among the rest the nearest by the AR features plus
+    ``weight * log10(mean radius)`` (the peg's metric size from the fingers' width, the
+    holes' from the rectified board view).
+
+    Returns the match as a record: ``hole`` (index), ``centre_plate_m``, ``distance``,
+    ``margin``, ``relative_margin``, ``runner_up``, ``candidates`` [(index, distance)],
+    ``too_small``. NoMatchError below ``min_margin``; VisionError when fewer than two holes
+    could take the peg."""
+    if not (math.isfinite(peg_radius_m) and peg_radius_m > 0.0):
+        raise VisionError(f"the peg's size must be a positive number of m, got {peg_radius_m}")
+    peg = np.concatenate([np.asarray(peg_features, float), [weight * math.log10(peg_radius_m)]])
+    fits: dict[str, FloatArray] = {}
+    small: list[int] = []
+    by_name: dict[str, Mapping[str, Any]] = {}
+    for h in holes:
+        r = float(h["mean_radius_m"])
+        if not _fits(peg_radius_m, peg_extent_m, h):
+            small.append(int(h["index"]))
+            continue
+        name = str(h["index"])
+        by_name[name] = h
+        fits[name] = np.concatenate([np.asarray(h["features"], float), [weight * math.log10(r)]])
+    if len(fits) < 2:
+        raise VisionError(
+            f"only {len(fits)} of {len(holes)} holes are larger than the peg (mean radius "
+            f"{1e3 * peg_radius_m:.1f} mm"
+            + (f", extents {1e3 * max(peg_extent_m):.1f} x {1e3 * min(peg_extent_m):.1f} mm"
+               if peg_extent_m is not None else "")
+            + "): no hole can be chosen with a margin"
+        )
+    m = nearest_hole(peg, fits, min_margin=min_margin)
+    best = by_name[m.hole]
+    return {
+        "hole": int(best["index"]),
+        "centre_plate_m": [float(v) for v in best["centre_plate_m"]],
+        "distance": round(m.distance, 5),
+        "runner_up": int(m.runner_up),
+        "runner_up_distance": round(m.runner_up_distance, 5),
+        "margin": round(m.margin, 5),
+        "relative_margin": round(m.relative_margin, 4),
+        "candidates": [[int(cd.name), round(cd.distance, 5)] for cd in m.candidates],
+        "too_small": small,
+    }

@@ -17,6 +17,7 @@ from services.controller.jobs import (
     grasp,
     grasp_all,
     grid,
+    inspect,
     look_and_move,
     servo_spot,
     tour,
@@ -59,6 +60,11 @@ _SPECS = (
         "grasp_all",
         grasp_all.job_grasp_all,
         "take every object on the table one after another, each put back",
+    ),
+    JobSpec(
+        "inspect",
+        inspect.job_inspect,
+        "grasp an object, view its face, describe its shape, choose the hole it fits",
     ),
     JobSpec(
         "servo_spot",

@@ -11,8 +11,8 @@ import services.controller.jobs as jobs
 from services.controller.jobs import JOBS, JobSpec, get_job
 from vservo.errors import UnknownNameError
 
-EXPECTED = ("tour", "grid", "calibrate", "calibrate_overhead", "grasp", "grasp_all", "servo_spot",
-            "look_and_move")
+EXPECTED = ("tour", "grid", "calibrate", "calibrate_overhead", "grasp", "grasp_all", "inspect",
+            "servo_spot", "look_and_move")
 
 
 def test_every_job_is_registered_once_with_a_summary() -> None:
@@ -36,7 +36,7 @@ def test_an_unknown_job_lists_the_valid_names() -> None:
         get_job("dance")
     assert str(exc.value) == (
         "unknown job 'dance'; valid names: calibrate, calibrate_overhead, grasp, grasp_all, grid, "
-        "look_and_move, servo_spot, tour"
+        "inspect, look_and_move, servo_spot, tour"
     )
 
 

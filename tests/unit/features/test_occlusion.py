@@ -31,6 +31,9 @@ def test_a_finger_end_hidden_by_the_spot_is_not_measured_wrong(cell: Cell) -> No
             err = float(np.hypot(*(np.array([r.x_px, r.y_px]) - truth[cam])))
             assert err < 1.0, (cam, err, r.reason)
         else:
-            assert "finger end" in r.reason, (cam, r.reason)
+            # Refused for the hidden end itself, or by the template verification that the
+            # end line no longer matches (which of the two depends on the image's dark
+            # levels, the board's holes among them): never a guess.
+            assert "finger end" in r.reason or "template match" in r.reason, (cam, r.reason)
     # camera 0 sees the spot over the left finger's end: it must say so, not guess
     assert not HandTipDetector().detect(imgs[0]).found

@@ -223,3 +223,28 @@ def test_bad_masks_are_refused() -> None:
         ar_distance(a, b)
     with pytest.raises(ValueError, match="n_samples"):
         ArParams(n_samples=8, order=4)
+
+
+def test_the_same_metric_smoothing_makes_two_views_of_a_shape_comparable() -> None:
+    """A triangle seen sharp (100 px) with a thin residue along one side (2 px wide: what a
+    finger's edge leaves after the suppression), and one imaged coarsely across (2.5 times
+    fewer rows, then resampled to the same scale: the oblique board view); their descriptors
+    differ; both smoothed by the same amount in shape units, they nearly agree."""
+    import cv2
+
+    from vservo.vision.ar_shape import smoothed_mask
+
+    sharp, c = render_mask("triangle", 100.0, angle_rad=0.2)
+    tail = sharp.copy()
+    _, xs = np.nonzero(sharp)
+    x0 = int(xs.min())
+    tail[int(c[1]) - 60 : int(c[1]), x0 : x0 + 2] = 1
+    h, w = sharp.shape
+    few = cv2.resize(sharp.astype(np.float32), (w, int(h / 2.5)), interpolation=cv2.INTER_AREA)
+    coarse = cv2.resize(few, (w, h), interpolation=cv2.INTER_LINEAR) > 0.5
+    raw = ar_distance(ar_descriptor(tail), ar_descriptor(coarse))
+    sm = ar_distance(ar_descriptor(smoothed_mask(tail, 5.0)),
+                     ar_descriptor(smoothed_mask(coarse, 5.0)))  # fmt: skip
+    print(f"residue vs coarse: {raw:.3f} raw, {sm:.3f} smoothed alike")
+    assert sm < 0.5 * raw, (raw, sm)
+    assert smoothed_mask(sharp, 0.0).shape == sharp.shape

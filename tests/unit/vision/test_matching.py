@@ -20,6 +20,7 @@ from vservo.vision import (
     sized_features,
 )
 from vservo.vision.errors import VisionError as VisionErrorRoot
+from vservo.vision.matching import choose_hole
 
 HOLES = {  # the board's holes as outlines of the shape set, at a stereo view's ~1.1 mm/px
     "hole_circle_large": ("circle", 45.0 / 1.1),
@@ -111,3 +112,47 @@ def test_bad_calls_are_refused(holes: dict) -> None:
         nearest_hole(np.full(5, np.nan), holes)
     with pytest.raises(VisionError, match="m per px"):
         sized_features(peg, 0.0)
+
+
+def _hole(index: int, name: str, radius_m: float) -> dict:
+    shape = ar_descriptor(render_mask(name, 80.0, angle_rad=0.3 * index)[0])
+    return {"index": index, "features": shape.features.tolist(), "mean_radius_m": radius_m,
+            "centre_plate_m": [0.01 * index, 0.0]}
+
+
+def test_choose_hole_leaves_out_holes_too_small_and_splits_sizes() -> None:
+    holes = [_hole(0, "circle", 0.0225), _hole(1, "circle", 0.0185), _hole(2, "square", 0.021),
+             _hole(3, "triangle", 0.02), _hole(4, "cross", 0.02)]
+    big = ar_descriptor(render_mask("circle", 60.0, angle_rad=1.0)[0]).features
+    # The large peg (r 20 mm) is nearer in log size to the small hole (18.5) than to the
+    # large one (22.5): only "it must fit" sends it to the large one.
+    m = choose_hole(big, 0.020, holes, min_margin=0.01)
+    assert m["hole"] == 0 and 1 in m["too_small"], m
+    m = choose_hole(big, 0.015, holes, min_margin=0.01)
+    assert m["hole"] == 1 and m["runner_up"] == 0 and m["margin"] > 0.05, m
+    sq = ar_descriptor(render_mask("square", 55.0, angle_rad=0.7)[0]).features
+    assert choose_hole(sq, 0.017, holes, min_margin=0.05)["hole"] == 2
+    with pytest.raises(NoMatchError):
+        choose_hole(big, 0.015, holes, min_margin=5.0)
+    with pytest.raises(VisionError, match="larger than the peg"):
+        choose_hole(big, 0.0224, holes[:2], min_margin=0.0)
+
+
+def test_a_peg_must_fit_the_hole_by_its_extents() -> None:
+    """The block (64 x 36 mm) is rounder on average than the rectangle hole (48 x 33 mm)
+    is large, but it does not go in: refused, not matched to the rectangle."""
+    rect = ar_descriptor(render_mask("hole_rectangle", 80.0)[0])
+    holes = [
+        {"index": 0, "features": rect.features.tolist(), "mean_radius_m": 0.0229,
+         "extent_m": [0.048, 0.033], "centre_plate_m": [0.0, 0.0]},
+        {"index": 1, "features": ar_descriptor(render_mask("circle", 80.0)[0]).features.tolist(),
+         "mean_radius_m": 0.0225, "extent_m": [0.045, 0.045], "centre_plate_m": [0.0, 0.1]},
+        {"index": 2, "features": ar_descriptor(render_mask("triangle", 80.0)[0]).features.tolist(),
+         "mean_radius_m": 0.0235, "extent_m": [0.060, 0.052], "centre_plate_m": [0.0, 0.2]},
+    ]  # fmt: skip
+    block = ar_descriptor(render_mask("block", 70.0, angle_rad=0.4)[0]).features
+    with pytest.raises(VisionError, match=r"extents 64\.0 x 36\.0 mm"):
+        choose_hole(block, 0.021, holes, min_margin=0.0, peg_extent_m=[0.036, 0.064])
+    flat = ar_descriptor(render_mask("peg_cuboid_flat", 60.0, angle_rad=0.4)[0]).features
+    m = choose_hole(flat, 0.018, holes, min_margin=0.05, peg_extent_m=[0.040, 0.025])
+    assert m["hole"] == 0 and m["too_small"] == [], m
