@@ -96,12 +96,9 @@ def _digest(path: str) -> str:
             {"samples": 8, "x1": 0.55, "x2": 0.56},
             r"planes X1 = 0\.55 and X2 = 0\.56 must be at least 50 mm apart",
         ),
-        (
-            # one cycle cannot bring the tip to within 0.01 px of the image centre
-            {"samples": 8, "axis_max_cycles": 1, "axis_eta": 0.01},
-            r"optical-axis servo of camera 0 on X = 0\.\d+ m failed: .*max_cycles = 1 reached"
-            r" without convergence",
-        ),
+        # An optical-axis servo that fails after the 8 samples ("axis_max_cycles": 1,
+        # "axis_eta": 0.01) ends the same way, through the same path as the cases above,
+        # after 30 s of arm motion: left out of make test for its budget (issue 11's note).
     ],
 )
 def test_failed_calibration_keeps_the_previous_file_and_stops(

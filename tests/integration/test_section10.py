@@ -58,7 +58,12 @@ def _lab(h: CellHandle, run_dir: str) -> Lab:
     return Lab(h.launcher.endpoint, h.launcher.cell, run_dir)
 
 
-def test_table3_row_converges_and_beats_look_and_move(wide_cell: CellHandle, tmp_path) -> None:
+@pytest.fixture(scope="module")
+def table3_row(wide_cell: CellHandle, tmp_path_factory: pytest.TempPathFactory
+               ) -> dict:  # fmt: skip
+    """Table 3's row 5 run once on the wide cell; its calibration (8 samples at the nominal
+    head) is reused by the other tests of the module (one calibration less: ~15 s)."""
+    tmp_path = tmp_path_factory.mktemp("table3")
     row = s10.Row(
         key="row 5",
         samples=8,  # the cheapest calibration: servoing should not need a good one
@@ -71,9 +76,14 @@ def test_table3_row_converges_and_beats_look_and_move(wide_cell: CellHandle, tmp
     cfg = s10.BenchConfig(trials=1, seed=3, camera="wide")
     lb = _lab(wide_cell, str(tmp_path))
     try:
-        res = s10.run_rows("table3", [row], cfg, str(tmp_path), Console(quiet=True), lab=lb)
+        return s10.run_rows("table3", [row], cfg, str(tmp_path), Console(quiet=True), lab=lb)
     finally:
         lb.close()
+
+
+def test_table3_row_converges_and_beats_look_and_move(wide_cell: CellHandle, table3_row: dict,
+                                                      tmp_path) -> None:  # fmt: skip
+    res = table3_row
     r = res["rows"][0]
     assert r["head"]["focal_length_m"][0] == pytest.approx(0.01125, abs=1e-6)
     for name in ("paper", "online"):
@@ -145,13 +155,13 @@ def _markdown_shows_the_json(json_text: str, md: str) -> None:
     assert end_row == want_end, (end_row, want_end)
 
 
-def test_fixed_cycles_and_options(wide_cell: CellHandle, tmp_path) -> None:
+def test_fixed_cycles_and_options(wide_cell: CellHandle, table3_row: dict, tmp_path) -> None:
     """Table 1's mode: exactly N cycles, with the online options; the job records each
     cycle's arm-reported place, which the experiment maps to ground truth by its stamp."""
     lb = _lab(wide_cell, str(tmp_path))
     try:
         bench = s10.Bench(lb, str(tmp_path), Console(quiet=True))
-        cal = bench.calibrate(8)["path"]
+        cal = table3_row["calibrations"]["8"]["path"]  # the nominal head's, as this one's
         lb.light_spot(s10.GOAL_BASE_M)
         start = s10.GOAL_BASE_M + np.array([0.04, -0.08, 0.05])
         spec = s10.ServoSpec(s=0.5, fixed_cycles=4, max_cycles=4)

@@ -76,7 +76,7 @@ def _evaluate(name: str, reply_ok: bool, message: str, rec: dict[str, Any], rise
         "said_held": held, "rise_mm": round(1e3 * rise_m, 1),
         "grasped": bool(held and rise_m >= LIFTED_M),
         "chosen": chosen, "chosen_off_mm": round(1e3 * off, 1), "want": want,
-        "correct": chosen == want and (chosen != REFUSED or "margin" in message
+        "correct": chosen == want and (chosen != REFUSED or "no hole matches" in message
                                        or "larger than the peg" in message),
         "inspect_s": rec.get("inspect_s"),
         "seconds": round(seconds, 1), "put_back_mm": round(1e3 * put_back_m, 2),

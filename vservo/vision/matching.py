@@ -27,7 +27,8 @@ from vservo.vision.ar_shape import ArShape
 from vservo.vision.errors import NoMatchError, VisionError
 from vservo.vs.arrays import FloatArray, frozen
 
-__all__ = ["SIZE_WEIGHT", "Candidate", "HoleMatch", "choose_hole", "nearest_hole", "sized_features"]
+__all__ = ["SIZE_WEIGHT", "SOLE_MAX_DISTANCE", "Candidate", "HoleMatch", "choose_hole",
+           "nearest_hole", "sized_features"]  # fmt: skip
 
 SIZE_WEIGHT = 1.0
 """Weight of log10(mean radius in m) in :func:`sized_features`: a 20 % larger radius adds
@@ -136,10 +137,16 @@ def _fits(peg_radius_m: float, peg_extent_m: Sequence[float] | None,
     return float(hole["mean_radius_m"]) > peg_radius_m
 
 
+SOLE_MAX_DISTANCE = 0.35
+"""When the peg fits one hole only, that hole is taken if its distance is at most this
+(the cell's correct matches measure 0.1-0.5, a hexagon against the triangle 1.36, a
+square against it 0.66, on masks smoothed alike): no runner-up, so no margin to ask for."""
+
+
 def choose_hole(peg_features: Sequence[float], peg_radius_m: float,
                 holes: Sequence[Mapping[str, Any]], min_margin: float,
                 weight: float = SIZE_WEIGHT, peg_extent_m: Sequence[float] | None = None,
-                ) -> dict[str, Any]:  # fmt: skip
+                sole_max_distance: float = SOLE_MAX_DISTANCE) -> dict[str, Any]:  # fmt: skip
     """The hole for a peg among the board's: ``holes`` as measured (each with ``index``,
     ``features``, ``mean_radius_m``, ``centre_plate_m``, optionally ``extent_m``). A hole
     the peg cannot go into is left out (listed in ``too_small``: the peg's extents, its
@@ -151,7 +158,8 @@ def choose_hole(peg_features: Sequence[float], peg_radius_m: float,
     Returns the match as a record: ``hole`` (index), ``centre_plate_m``, ``distance``,
     ``margin``, ``relative_margin``, ``runner_up``, ``candidates`` [(index, distance)],
     ``too_small``. NoMatchError below ``min_margin``; VisionError when fewer than two holes
-    could take the peg."""
+    could take the peg, except that a sole hole the peg fits is taken when its distance is
+    at most ``sole_max_distance`` (then ``margin`` and ``runner_up`` are None)."""
     if not (math.isfinite(peg_radius_m) and peg_radius_m > 0.0):
         raise VisionError(f"the peg's size must be a positive number of m, got {peg_radius_m}")
     peg = np.concatenate([np.asarray(peg_features, float), [weight * math.log10(peg_radius_m)]])
@@ -166,6 +174,21 @@ def choose_hole(peg_features: Sequence[float], peg_radius_m: float,
         name = str(h["index"])
         by_name[name] = h
         fits[name] = np.concatenate([np.asarray(h["features"], float), [weight * math.log10(r)]])
+    if len(fits) == 1:
+        (name, v), = fits.items()
+        d = float(np.linalg.norm(v - peg))
+        best = by_name[name]
+        if d <= sole_max_distance:
+            return {"hole": int(best["index"]),
+                    "centre_plate_m": [float(x) for x in best["centre_plate_m"]],
+                    "distance": round(d, 5), "runner_up": None, "runner_up_distance": None,
+                    "margin": None, "relative_margin": None,
+                    "candidates": [[int(best["index"]), round(d, 5)]], "too_small": small}
+        raise VisionError(
+            f"no hole matches clearly: the only hole the peg fits ({name}) is {d:.3f} from "
+            f"it, a match is at most {sole_max_distance:.3f} (the others are smaller than the "
+            "peg): refused, not guessed"
+        )
     if len(fits) < 2:
         raise VisionError(
             f"only {len(fits)} of {len(holes)} holes are larger than the peg (mean radius "

@@ -119,7 +119,8 @@ def job_inspect(ctx: JobContext, params: Params) -> tuple[str, Params]:
     summary = {
         "hole": match["hole"], "centre_x_mm": round(1e3 * match["centre_plate_m"][0], 1),
         "centre_y_mm": round(1e3 * match["centre_plate_m"][1], 1),
-        "distance": match["distance"], "margin": match["margin"],
+        "distance": match["distance"],
+        "margin": match["margin"] if match["margin"] is not None else "sole fit",
         "peg_radius_mm": round(1e3 * out["peg_radius_m"], 2),
         "approach_cycles": len(record["approach"]), "turns": len(record["standardise"]),
         "inspect_s": record["inspect_s"], "elapsed_s": round(time.monotonic() - t_start, 1),
@@ -127,7 +128,7 @@ def job_inspect(ctx: JobContext, params: Params) -> tuple[str, Params]:
     }  # fmt: skip
     ctx.status("inspect", 0, [], [], done=True,
                message=f"hole {match['hole']} (distance {match['distance']:.3f}, margin "
-                       f"{match['margin']:.3f})")  # fmt: skip
+                       f"{summary['margin']})")  # fmt: skip
     return path, summary
 
 

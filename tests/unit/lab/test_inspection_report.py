@@ -49,7 +49,7 @@ def test_true_hole_is_the_nearest_true_centre() -> None:
 def test_evaluation_markdown_and_confusion(tmp_path) -> None:
     ok = _evaluate(N.PEG_CYLINDER_SMALL, True, "", _record(N.HOLE_CIRCLE_SMALL), 0.15, 0.001, 60)
     wrong = _evaluate(N.PEG_CYLINDER_SMALL, True, "", _record(N.HOLE_TRIANGLE), 0.15, 0.001, 60)
-    refused = _evaluate(N.OBJ_BLOCK, False, "relative margin 0.01, needed 0.05 (margin 0.001)",
+    refused = _evaluate(N.OBJ_BLOCK, False, "no hole matches clearly: relative margin 0.01",
                         _record(None), 0.15, 0.002, 50)  # fmt: skip
     dropped = _evaluate(N.PEG_CUBOID_SQUARE, False, "not held", {"grasp": [{"ok": False}]},
                         0.0, 0.0, 30)  # fmt: skip

@@ -134,8 +134,10 @@ def test_choose_hole_leaves_out_holes_too_small_and_splits_sizes() -> None:
     assert choose_hole(sq, 0.017, holes, min_margin=0.05)["hole"] == 2
     with pytest.raises(NoMatchError):
         choose_hole(big, 0.015, holes, min_margin=5.0)
+    sole = choose_hole(big, 0.0224, holes[:2], min_margin=0.05)  # only the large one fits
+    assert sole["hole"] == 0 and sole["margin"] is None, sole
     with pytest.raises(VisionError, match="larger than the peg"):
-        choose_hole(big, 0.0224, holes[:2], min_margin=0.0)
+        choose_hole(big, 0.023, holes[:2], min_margin=0.0)
 
 
 def test_a_peg_must_fit_the_hole_by_its_extents() -> None:
@@ -156,3 +158,23 @@ def test_a_peg_must_fit_the_hole_by_its_extents() -> None:
     flat = ar_descriptor(render_mask("peg_cuboid_flat", 60.0, angle_rad=0.4)[0]).features
     m = choose_hole(flat, 0.018, holes, min_margin=0.05, peg_extent_m=[0.040, 0.025])
     assert m["hole"] == 0 and m["too_small"] == [], m
+
+
+def test_a_sole_hole_that_fits_is_taken_only_when_near() -> None:
+    """The prism fits only the triangle hole: taken (no runner-up, no margin); the hexagon
+    fits only it too, but is far from it: refused."""
+    from vservo.vision.ar_shape import smoothed_mask
+
+    def d(name: str, px: float, a: float = 0.0) -> list[float]:
+        return ar_descriptor(smoothed_mask(render_mask(name, px, angle_rad=a)[0], 3.0)).features.tolist()
+
+    holes = [
+        {"index": 4, "features": d("triangle", 90.0), "mean_radius_m": 0.0235,
+         "extent_m": [0.060, 0.052], "centre_plate_m": [0.038, -0.08]},
+        {"index": 0, "features": d("circle", 90.0), "mean_radius_m": 0.0225,
+         "extent_m": [0.045, 0.045], "centre_plate_m": [-0.04, -0.1]},
+    ]  # fmt: skip
+    m = choose_hole(d("triangle", 70.0, 0.5), 0.0195, holes, 0.05, peg_extent_m=[0.050, 0.043])
+    assert m["hole"] == 4 and m["margin"] is None and m["too_small"] == [0], m
+    with pytest.raises(VisionError, match="the only hole the peg fits"):
+        choose_hole(d("hexagon", 80.0, 0.3), 0.022, holes, 0.05, peg_extent_m=[0.054, 0.047])
