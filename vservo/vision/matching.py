@@ -27,8 +27,8 @@ from vservo.vision.ar_shape import ArShape
 from vservo.vision.errors import NoMatchError, VisionError
 from vservo.vs.arrays import FloatArray, frozen
 
-__all__ = ["SIZE_WEIGHT", "SOLE_MAX_DISTANCE", "Candidate", "HoleMatch", "choose_hole",
-           "nearest_hole", "sized_features"]  # fmt: skip
+__all__ = ["HOLE_SIZE_WEIGHT", "SIZE_WEIGHT", "SOLE_MAX_DISTANCE", "Candidate", "HoleMatch",
+           "choose_hole", "nearest_hole", "sized_features"]  # fmt: skip
 
 SIZE_WEIGHT = 1.0
 """Weight of log10(mean radius in m) in :func:`sized_features`: a 20 % larger radius adds
@@ -137,6 +137,13 @@ def _fits(peg_radius_m: float, peg_extent_m: Sequence[float] | None,
     return float(hole["mean_radius_m"]) > peg_radius_m
 
 
+HOLE_SIZE_WEIGHT = 2.5
+"""The size term's weight in :func:`choose_hole`. Measured on the inspection experiment's 25
+viewed pegs (seed 1, the records re-scored offline): at 1.0 (``SIZE_WEIGHT``) two small
+cylinders were refused between the two circles (margins 0.01-0.03: a real face's shape
+noise, 0.3-0.5, drowns a size difference of 0.09); 2.0-3.0 chose all 25 right with the
+smallest margin 0.065-0.112; 4.0 refused 8 (the pegs' 10-25 % clearance then outweighs the
+shape). To be confirmed on another seed."""
 SOLE_MAX_DISTANCE = 0.35
 """When the peg fits one hole only, that hole is taken if its distance is at most this
 (the cell's correct matches measure 0.1-0.5, a hexagon against the triangle 1.36, a
@@ -145,7 +152,7 @@ square against it 0.66, on masks smoothed alike): no runner-up, so no margin to 
 
 def choose_hole(peg_features: Sequence[float], peg_radius_m: float,
                 holes: Sequence[Mapping[str, Any]], min_margin: float,
-                weight: float = SIZE_WEIGHT, peg_extent_m: Sequence[float] | None = None,
+                weight: float = HOLE_SIZE_WEIGHT, peg_extent_m: Sequence[float] | None = None,
                 sole_max_distance: float = SOLE_MAX_DISTANCE) -> dict[str, Any]:  # fmt: skip
     """The hole for a peg among the board's: ``holes`` as measured (each with ``index``,
     ``features``, ``mean_radius_m``, ``centre_plate_m``, optionally ``extent_m``). A hole

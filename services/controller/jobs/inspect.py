@@ -27,7 +27,6 @@ from services.controller.jobs.board_view import look_at_board
 from services.controller.jobs.context import JobContext
 from services.controller.jobs.grasp import _choose
 from services.controller.jobs.grasping import (
-    PARK_BASE_M,
     attempts_summary,
     grasper_for,
 )
@@ -105,10 +104,14 @@ def job_inspect(ctx: JobContext, params: Params) -> tuple[str, Params]:
             # Back over the place it was taken from, high, before setting it down: a
             # straight joint-space move from the working space down to the table would
             # sweep the hand through the board below the working space.
-            c.move_to(PARK_BASE_M, plan.quat_tip_base.tolist())
-            c.move_to(plan.above(HIGH_M - GRASP.height_m), plan.quat_tip_base.tolist())
-            c.move_to(plan.above(GRASP.lift_m), plan.quat_tip_base.tolist())
-            back = g.put_back(plan) if bool_param(params, "put_back", True) else ""
+            # (Not through the park pose: some grasp turns are out of reach there.)
+            try:
+                c.move_to(plan.above(HIGH_M - GRASP.height_m), plan.quat_tip_base.tolist())
+                c.move_to(plan.above(GRASP.lift_m), plan.quat_tip_base.tolist())
+                back = g.put_back(plan) if bool_param(params, "put_back", True) else ""
+            except (CommandRejected, VservoError) as exc:  # let go where it is, hand parked
+                back = f"{type(exc).__name__}: {exc}"
+                g.recover()
             record["put_back_error"] = back
     except (CommandRejected, VservoError) as exc:
         record["error"] = f"{type(exc).__name__}: {exc}"
