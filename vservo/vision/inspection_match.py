@@ -215,8 +215,11 @@ def match_hand(
                 best += float(np.clip(0.5 * (cm - cp) / den, -0.5, 0.5))
         else:  # at the end of the search: the finger is not near where the gap says
             best = math.nan
-        s_use = s0 + steps[i] if math.isnan(best) else best
-        mism.append(1.0 if math.isnan(best) else cost(best)[1])
+        # No minimum inside the search (the outer edge's surroundings differ from the
+        # pattern's, e.g. beside the arm's foot column): the shift the jaws' opening gives,
+        # judged there like any other.
+        s_use = s0 if math.isnan(best) else best
+        mism.append(cost(s_use)[1])
         shifts.append(best)
         A = _motion(t0, d0, t1, d1, s_use)
         _paste(expected, hand, scaled, finger, A, box, fingers)
