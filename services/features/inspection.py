@@ -25,6 +25,7 @@ from services.features.types import PointResult
 from vservo.cell import GRASP
 from vservo.cell.board import BOARD_PLATE_SIZE_M
 from vservo.errors import VservoError
+from vservo.handling.viewing import fingers_m_per_px
 from vservo.vision import VisionError
 from vservo.vision.ar_shape import ArShape, ar_descriptor, largest_contour, smoothed_mask
 from vservo.vision.board import BoardHoles, BoardParams, board_holes
@@ -170,9 +171,9 @@ class InspectionSteps:
         self._images["view"] = p.image
         region = object_region(p.image, image, pattern, p.fingers)
         self._images.update(_masks(region))
-        # The fingers' scale from their outer edges (the opening plus two finger widths).
         f = p.fingers
-        m_per_px = (req.opening_m + 2.0 * GRASP.finger_width_m) / (f.gap_px + 2 * f.finger_width_px)
+        m_per_px = fingers_m_per_px(f.gap_px, f.finger_width_px, req.opening_m,
+                                    GRASP.finger_width_m)  # fmt: skip
         shape = ar_descriptor(smoothed_mask(region.mask, SHAPE_SMOOTHING_M / m_per_px))
         reply.region = shape_region(shape, largest_contour(region.mask),
                                     float(region.mask.sum()), region.centre_px)

@@ -31,8 +31,8 @@ from vservo.errors import CalibrationError, InspectionError
 from vservo.vs import decompose
 from vservo.vs.arrays import FloatArray, frozen
 
-__all__ = ["ViewAxis", "face_in_tool", "face_scale_m_per_px", "rotate_about", "rotation",
-           "view_pose"]  # fmt: skip
+__all__ = ["ViewAxis", "face_in_tool", "face_scale_m_per_px", "fingers_m_per_px",
+           "rotate_about", "rotation", "view_pose"]  # fmt: skip
 
 _DOWN = np.array([0.0, 0.0, -1.0])
 
@@ -144,6 +144,19 @@ def rotate_about(tip: np.ndarray, R: np.ndarray, point: np.ndarray, axis: np.nda
     Q = rotation(axis, angle_rad)
     p = np.asarray(point, float)
     return p + Q @ (np.asarray(tip, float) - p), Q @ np.asarray(R, float)
+
+
+def fingers_m_per_px(gap_px: float, finger_width_px: float, opening_m: float,
+                     finger_width_m: float) -> float:
+    """Image scale at the fingers' depth (m per px) from their OUTER edges: the hand's outer
+    width in the image (the gap plus two fingers) over its known outer width (the jaws'
+    opening plus two finger widths). A held object's face, nearer the camera, hides the
+    fingers' inner edges (the detector's own finger width then reads up to 9 % low,
+    measured), never the outer ones, and moves the gap and the widths by the same amount."""
+    outer_px = gap_px + 2.0 * finger_width_px
+    if not outer_px > 0.0:
+        raise InspectionError("the fingers' outer width in the image is not positive")
+    return (opening_m + 2.0 * finger_width_m) / outer_px
 
 
 def face_scale_m_per_px(axis: ViewAxis, tip_base_m: np.ndarray, face_base_m: np.ndarray,

@@ -36,7 +36,12 @@ from vservo import calib
 from vservo.cell import GRASP
 from vservo.cell.handling import quat_matrix
 from vservo.errors import GraspError, InspectionError, VservoError
-from vservo.handling.viewing import face_in_tool, face_scale_m_per_px, view_pose
+from vservo.handling.viewing import (
+    face_in_tool,
+    face_scale_m_per_px,
+    fingers_m_per_px,
+    view_pose,
+)
 from vservo.runtime.client import CommandRejected
 from vservo.vision.matching import choose_hole
 
@@ -178,10 +183,10 @@ def _view_and_describe(ctx: JobContext, v: Viewer, plan: Any, setup: Any,
     if bg.region is None:
         raise InspectionError("the features service described no region")
     face = v.axis.at(t)
-    # The fingers' scale from their outer edges in the view itself (Viewer.fingers).
+    # The fingers' scale from their outer edges in the view itself.
     fv = view.fingers
-    q_view = GRASP.finger_width_m * (fv.gap_px + 2.0 * fv.finger_width_px) / (
-        opening + 2.0 * GRASP.finger_width_m)
+    q_view = GRASP.finger_width_m / fingers_m_per_px(fv.gap_px, fv.finger_width_px, opening,
+                                                     GRASP.finger_width_m)  # fmt: skip
     scale = face_scale_m_per_px(v.axis, np.asarray(st.p_tip_base_m), face, q_view,
                                 GRASP.finger_width_m)
     record["view"] = {"fingers": {"tip_px": list(view.fingers.tip_px),

@@ -37,7 +37,7 @@ from vservo.calib.files import save_json_atomic
 from vservo.cell import ARM_BOX, GRASP, INSPECTION, InspectionSpec
 from vservo.cell.handling import matrix_quat
 from vservo.errors import InspectionError
-from vservo.handling.viewing import ViewAxis, rotate_about, view_pose
+from vservo.handling.viewing import ViewAxis, fingers_m_per_px, rotate_about, view_pose
 
 __all__ = ["SETUP_FORMAT", "Setup", "Viewer", "setup_paths"]
 
@@ -183,19 +183,17 @@ class Viewer:
         """(finger width px, tilt from the image's vertical rad, m per px at the fingers)
         in a fresh frame, the jaws ``opening_m`` apart.
 
-        The width is taken from the fingers' OUTER edges: the hand's outer width in the
-        image over its known outer width (the opening plus two fingers) gives the scale, and
-        the finger width is its known width at that scale. A held object's face, nearer the
-        camera, hides the fingers' inner edges (the detector's own finger width then reads
-        up to 9 % low, measured), never the outer ones."""
+        The width is the fingers' known width at the scale of their outer edges
+        (:func:`vservo.handling.viewing.fingers_m_per_px`)."""
         cam = self.spec.camera
         f = self.ctx.client.measure(not_before_ns, kinds=["hand_tip"])
         p = f.get("hand_tip", cam)
         if p is None or not p.found:
             why = p.reason if p is not None else "not measured"
             raise InspectionError(f"the fingers were not found in camera {cam}: {why}")
-        outer_px = f.scalars[f"finger_gap_px_{cam}"] + 2.0 * f.scalars[f"finger_width_px_{cam}"]
-        m_per_px = (opening_m + 2.0 * GRASP.finger_width_m) / outer_px
+        m_per_px = fingers_m_per_px(f.scalars[f"finger_gap_px_{cam}"],
+                                    f.scalars[f"finger_width_px_{cam}"], opening_m,
+                                    GRASP.finger_width_m)  # fmt: skip
         tilt = math.remainder(f.scalars[f"hand_direction_rad_{cam}"] - math.pi / 2, 2 * math.pi)
         return GRASP.finger_width_m / m_per_px, float(tilt), float(m_per_px)
 

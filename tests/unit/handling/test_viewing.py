@@ -100,3 +100,14 @@ def test_face_scale_is_the_fingers_scale_times_the_depth_ratio() -> None:
     assert s == pytest.approx(0.010 / 16.0 * (1.4 - 0.045) / 1.4, rel=1e-9)
     with pytest.raises(InspectionError):
         face_scale_m_per_px(ax, tip, face, 0.0, 0.010)
+
+
+def test_fingers_scale_from_their_outer_edges() -> None:
+    from vservo.handling.viewing import fingers_m_per_px
+
+    # 25 mm opening and two 10 mm fingers span 45 mm: 72 px across -> 0.625 mm/px, also when
+    # the held face hides 2 px of each inner edge (the gap 2 x 2 px wider, each finger 2 less)
+    assert fingers_m_per_px(40.0, 16.0, 0.025, 0.010) == pytest.approx(0.045 / 72.0)
+    assert fingers_m_per_px(44.0, 14.0, 0.025, 0.010) == pytest.approx(0.045 / 72.0)
+    with pytest.raises(InspectionError):
+        fingers_m_per_px(0.0, 0.0, 0.025, 0.010)
