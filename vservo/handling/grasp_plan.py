@@ -52,6 +52,13 @@ _ROUND_TURNS_DEG = (0.0, 30.0, -30.0, 60.0, -60.0, 90.0, -90.0)
 """Directions tried for a round region, from the radial one."""
 FOOTPRINT_MARGIN_M = 0.008
 _OTHERS_HEIGHT_M = 0.03
+SEEN_EDGE_RATIO = 0.7
+"""Edges of the seen polygon at least this fraction of the longest give grasp directions too:
+the overhead camera sees a square cuboid's side in perspective, so its polygon is a
+rectangle of side ratio 0.71-0.8 away from the image centre (measured on 12 scattered
+layouts; at 0.9 only one of its two grasps was offered, and two trials of the inspection
+experiment found both senses of that one blocked). A direction across a side too wide for
+the jaws is refused by the plan, not here."""
 """The plane the other regions are mapped onto: half the tallest object's height."""
 
 
@@ -259,7 +266,7 @@ def grasp_candidates(
         edges = None
     else:  # the service's grasp line first, then any other edge as long
         angles = [seen.grasp_angle_rad] + [
-            a for a in long_edge_angles(seen.polygon_px)
+            a for a in long_edge_angles(seen.polygon_px, SEEN_EDGE_RATIO)
             if abs(math.remainder(a - seen.grasp_angle_rad, math.pi)) > math.radians(10.0)]
         edges = [_direction(cal, seen.centre_px, a, z) for a in angles]
     dirs = table_directions(c, edges)

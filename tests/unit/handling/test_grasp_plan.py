@@ -171,3 +171,18 @@ def test_lift_check_takes_the_marker_out_of_a_merged_region() -> None:
     assert not stayed.lifted and stayed.area_ratio == pytest.approx(1.06)
     far_ball = (before.centre_px + [500.0, 0.0], 400.0)  # elsewhere: not subtracted
     assert check_lifted(before, [merged], exclude=[far_ball]).lifted
+
+
+def test_a_square_stretched_by_perspective_still_offers_its_other_side() -> None:
+    # A 40 x 30 mm outline stands in for a 30 mm square cuboid seen from the side of the
+    # image: with neighbours ahead of and behind the long edge's grasps, the fingers turn
+    # to the other side.
+    at = np.array([0.50, 0.45])
+    target = _seen("rect", (0.040, 0.030), 0.0, tuple(at))
+    plan0 = grasp_candidates(target, [], CAL)[0]
+    blocks = [_seen("rect", (0.03, 0.03), 0.0, tuple(at + s * 0.12 * plan0.u_base[:2]))
+              for s in (1.0, -1.0)]  # fmt: skip
+    plans = grasp_candidates(target, blocks, CAL)
+    assert plans and all(abs(abs(math.remainder(p.turn_deg, 360.0)) - 90.0) < 1.0 for p in plans)
+    assert all(abs(p.u_base @ plan0.u_base) < 1e-3 for p in plans)
+    assert plans[0].width_m == pytest.approx(0.040, abs=3e-4)
