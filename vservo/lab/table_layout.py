@@ -21,7 +21,8 @@ from functools import cache
 
 import numpy as np
 
-from sim_robot.kinematics import ArmKinematics
+from services.arm_driver.config import ArmConfig
+from sim_robot.kinematics import ArmKinematics, IkResult
 from sim_robot.scene import SceneConfig, nominal_arm_model
 from sim_robot.scene.objects import DEFAULT_LAYOUT, TABLE_OBJECTS, TableObject
 from vservo.cell import GRASP, OBJECTS_AREA
@@ -50,6 +51,10 @@ REACH_SPARE_M = 0.01
 few millimetres off the true one; near the edge of the reach that decides)."""
 TRANSIT_M = 0.22
 """As the grasp job moves over the objects (services.controller.jobs.grasping)."""
+LIMIT_SPARE_DEG = 1.0
+"""Beyond the arm driver's own joint margin: a grasp whose wrist the nominal IK puts at the
+margin is refused by the driver for the job's plan a few millimetres off (measured: joint 5
+at -115.8 deg against 115 allowed, the layout had counted it reachable)."""
 _BY_NAME = {o.name: o for o in TABLE_OBJECTS}
 
 
@@ -87,9 +92,18 @@ def _reachable(p: GraspPlan, q_park: np.ndarray) -> bool:
         over = kin.ik_nearest(p.above(TRANSIT_M - GRASP.height_m), R, q_park)
         radial = np.array([p.tip_base_m[0], p.tip_base_m[1], 0.0])
         farther = p.tip_base_m + REACH_SPARE_M * radial / float(np.linalg.norm(radial))
-        _REACH[key] = over.converged and all(
-            kin.ik_nearest(t, R, over.q).converged for t in (p.tip_base_m, farther))
+        _REACH[key] = _inside(over) and all(
+            _inside(kin.ik_nearest(t, R, over.q)) for t in (p.tip_base_m, farther))
     return _REACH[key]
+
+
+def _inside(r: IkResult) -> bool:
+    """Converged, every joint clear of its limits by the arm driver's margin and a spare."""
+    if not r.converged:
+        return False
+    lo, hi = _kinematics().joint_limits()
+    m = math.radians(ArmConfig().joint_margin_deg + LIMIT_SPARE_DEG)
+    return bool(np.all((r.q >= lo + m) & (r.q <= hi - m)))
 
 
 def graspable_plans(name: str, layout: Mapping[str, tuple[float, float, float]],
