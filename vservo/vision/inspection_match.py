@@ -179,10 +179,17 @@ def match_hand(
         body = finger & (pattern_view < (np.percentile(pv, 5) + np.percentile(pv, 95)) / 2)
         centre = float(np.median(across0[body]))
         half = float(np.percentile(side * (across0[body] - centre), 98))
-        edge = np.abs(side * (across0 - centre) - half) < 3.0
-        outer = edge & (along0 > palm_along + 3) & (along0 < -3)
-        # off the edge itself (its rim mixes in the background it moved over): to judge
-        judged = outer & (np.abs(side * (across0 - centre) - half) > 1.5)
+        out_px = side * (across0 - centre) - half  # > 0 outside the finger
+        edge = np.abs(out_px) < 3.0
+        beside = (along0 > palm_along + 3) & (along0 < -3)
+        outer = edge & beside
+        # judged: the finger's body 2.5-4.5 px inside its outer edge. Not the outside: the
+        # pattern's finger part carries a few pixels of the set-up's background beyond the
+        # edge (its rim mixes them in), which differ from today's where the hand stands
+        # before another part of the scene (the bright arm column: by 30-50 grey levels,
+        # measured), and pull the shift's fit by ~0.7 px, so the edge's own pixels are not
+        # judged either. A finger 3 px or more from its place shows background here.
+        judged = beside & (out_px > -4.5) & (out_px < -2.5)
         near = cv2.dilate(finger.astype(np.uint8), np.ones((7, 7), np.uint8)) > 0
         s0 = side * (g1 - g0) / 2.0
         box = _box(near, _motion(t0, d0, t1, d1, s0), _SEARCH_PX + 4)

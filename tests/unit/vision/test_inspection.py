@@ -229,6 +229,33 @@ def test_live_view_small_cylinder() -> None:
     assert match["hole"] == 1, match  # the 37 mm circle
 
 
+def test_live_square_before_the_arm_column() -> None:
+    """The live cell's view of the square cuboid with the bright base column of the arm
+    behind the fingers (the set-up's pattern had the column behind one of them only): the
+    pattern's rim pixels carry the set-up's background, which the rule judging the
+    fingers' outer sides refused (63 %); the fingers' bodies match, and the face is the
+    30.4 mm square at the approach's scale."""
+    d = DATA / "square_column"
+    meta = json.loads((d / "meta.json").read_text())
+    img = {k: np.asarray(cv2.imread(str(d / f"{k}.png"), cv2.IMREAD_GRAYSCALE), np.uint8)
+           for k in ("view", "background", "pattern_view", "pattern_background")}  # fmt: skip
+    pg, f = meta["pattern_geometry"], meta["fingers"]
+    pattern = acquire_pattern(img["pattern_view"], img["pattern_background"], FingerGeometry(
+        np.array(pg["tip_px"]), pg["direction_rad"], pg["finger_width_px"], pg["gap_px"],
+        pg["opening_m"]))  # fmt: skip
+    tip = FingerGeometry(np.array(f["tip_px"]), f["direction_rad"], f["finger_width_px"],
+                         f["gap_px"], meta["opening_m"])  # fmt: skip
+    region = object_region(img["view"], img["background"], pattern, tip)
+    px_per_m = meta["q_star_px"] / meta["finger_width_m"]
+    assert math.sqrt(region.area_px) == pytest.approx(meta["face_side_m"] * px_per_m, rel=0.05)
+    # the tip 6 px off across the fingers is still refused
+    wrong = FingerGeometry(tip.tip_px + np.array([6.0, 0.0]), tip.direction_rad,
+                           tip.finger_width_px, tip.gap_px, meta["opening_m"])  # fmt: skip
+    with pytest.raises(ObjectRegionError) as e:
+        object_region(img["view"], img["background"], pattern, wrong)
+    assert e.value.reason == "fingers"
+
+
 def test_empty_hand_has_nothing_between_the_fingers(cell: Cell) -> None:
     with pytest.raises(ObjectRegionError) as e:
         object_region(cell.empty_view, cell.empty_bg, cell.pattern,
