@@ -172,7 +172,9 @@ class ArmKinematics:
         q_near = np.asarray(q_near, dtype=float).reshape(6)
         first = self.ik(p_target, R_target, q_near, max_iter=max_iter)
         if first.converged:
-            return first
+            # a wrist roll that drifted to within the margin of its +-270 deg takes the turn
+            # round here too (measured: a lift after a grasp put joint 4 at -265 deg)
+            return self._unwound(first, q_near)
         seeds = []
         for d4, s5, d6 in ((math.pi, -1.0, math.pi), (-math.pi, -1.0, -math.pi),
                            (0.0, 1.0, math.pi), (0.0, 1.0, -math.pi)):  # fmt: skip

@@ -88,3 +88,17 @@ def test_physics_settles_on_ik_targets() -> None:
         assert np.linalg.norm(rotation_error(R_DOWN, R)) < 1e-4
         assert float(np.abs(ph.arm_qd()).max()) < 1e-3
     assert ph.arm_q() == pytest.approx(q, abs=1e-6)
+
+
+def test_ik_nearest_takes_a_wrist_roll_near_its_limit_a_turn_round(kin: ArmKinematics) -> None:
+    """A lift from a grasp whose forearm roll (joint 4, +-270 deg) sits near its limit: the
+    nearest solution is the same turn of the wrist one revolution round, clear of the
+    limit (the arm driver refuses within 5 deg; measured: -265.3 deg after a grasp)."""
+    q = np.array([0.6, 0.5, 1.0, np.radians(-263.0), 0.8, 0.3])
+    p, R = kin.fk(q)
+    res = kin.ik_nearest(p + np.array([0.0, 0.0, 0.02]), R, q)
+    assert res.converged
+    lo, hi = kin.joint_limits()
+    assert lo[3] + 0.15 <= res.q[3] <= hi[3] - 0.15, np.degrees(res.q[3])
+    p1, _ = kin.fk(res.q)
+    np.testing.assert_allclose(p1, p + [0.0, 0.0, 0.02], atol=1e-6)

@@ -55,6 +55,9 @@ LIMIT_SPARE_DEG = 1.0
 """Beyond the arm driver's own joint margin: a grasp whose wrist the nominal IK puts at the
 margin is refused by the driver for the job's plan a few millimetres off (measured: joint 5
 at -115.8 deg against 115 allowed, the layout had counted it reachable)."""
+CONDITION_SPARE = 0.9
+"""Of the driver's singularity limit (condition 30): a grasp the layout took had the way
+down refused at 35."""
 _BY_NAME = {o.name: o for o in TABLE_OBJECTS}
 
 
@@ -98,12 +101,17 @@ def _reachable(p: GraspPlan, q_park: np.ndarray) -> bool:
 
 
 def _inside(r: IkResult) -> bool:
-    """Converged, every joint clear of its limits by the arm driver's margin and a spare."""
+    """Converged, every joint clear of its limits by the arm driver's margin and a spare,
+    and the arm's Jacobian as far from a singularity as the driver asks (with a spare)."""
     if not r.converged:
         return False
-    lo, hi = _kinematics().joint_limits()
-    m = math.radians(ArmConfig().joint_margin_deg + LIMIT_SPARE_DEG)
-    return bool(np.all((r.q >= lo + m) & (r.q <= hi - m)))
+    kin = _kinematics()
+    lo, hi = kin.joint_limits()
+    cfg = ArmConfig()
+    m = math.radians(cfg.joint_margin_deg + LIMIT_SPARE_DEG)
+    if not bool(np.all((r.q >= lo + m) & (r.q <= hi - m))):
+        return False
+    return float(np.linalg.cond(kin.jacobian(r.q))) < CONDITION_SPARE * cfg.halt_condition
 
 
 def graspable_plans(name: str, layout: Mapping[str, tuple[float, float, float]],
