@@ -104,6 +104,10 @@ class CellKeys:
     def features_inspect(self) -> str:
         return self._k("features/inspect")
 
+    @property
+    def features_assembly(self) -> str:
+        return self._k("features/assembly")
+
     # controller
     @property
     def servo_status(self) -> str:

@@ -18,6 +18,14 @@ from protocol.messages.arm import (
     MoveRelative,
     Stop,
 )
+from protocol.messages.assembly import (
+    ASSEMBLY_ACTIONS,
+    AssemblyAction,
+    AssemblyReply,
+    AssemblyRequest,
+    HalfEllipseSeen,
+    PlateSeen,
+)
 from protocol.messages.base import (
     _DTYPES,
     MAX_IMAGE_SIDE_PX,
@@ -107,6 +115,8 @@ ALL_MESSAGES: tuple[type[Message], ...] = (
     OverheadFeatures,
     InspectRequest,
     InspectReply,
+    AssemblyRequest,
+    AssemblyReply,
     ServoStatus,
     Calibrated,
     JobRequest,
@@ -124,6 +134,7 @@ ALL_MESSAGES: tuple[type[Message], ...] = (
 
 __all__ = [
     "ALL_MESSAGES",
+    "ASSEMBLY_ACTIONS",
     "FINGER_END_KINDS",
     "INSPECT_ACTIONS",
     "MAX_IMAGE_SIDE_PX",
@@ -138,6 +149,9 @@ __all__ = [
     "ArmGoal",
     "ArmState",
     "ArmStateMsg",
+    "AssemblyAction",
+    "AssemblyReply",
+    "AssemblyRequest",
     "BoardHole",
     "BodyPose",
     "Calibrated",
@@ -151,6 +165,7 @@ __all__ = [
     "Fingers",
     "Gripper",
     "GripperGoal",
+    "HalfEllipseSeen",
     "HeadCommand",
     "HeadGoal",
     "HeadState",
@@ -178,6 +193,7 @@ __all__ = [
     "OverheadRequest",
     "Pair",
     "Ping",
+    "PlateSeen",
     "PointFeature",
     "Quat",
     "ServoStatus",

@@ -35,6 +35,8 @@ from protocol.messages import (
     FINGER_END_KINDS,
     AcquireTemplatesReply,
     AcquireTemplatesRequest,
+    AssemblyReply,
+    AssemblyRequest,
     CaptureRequest,
     ColourFrame,
     Features,
@@ -51,6 +53,7 @@ from protocol.messages import (
     Stamp,
     StereoFrame,
 )
+from services.features.assembly import measure_assembly
 from services.features.cameras import CameraDetectors
 from services.features.config import FeaturesConfig
 from services.features.handtip import TemplateError
@@ -100,6 +103,7 @@ class FeaturesService(Service):
         )
         self.bus.serve(self.keys.features_overhead, OverheadRequest, self.on_overhead)
         self.bus.serve(self.keys.features_inspect, InspectRequest, self.on_inspect)
+        self.bus.serve(self.keys.features_assembly, AssemblyRequest, self.on_assembly)
 
     def _camera(self, cam: int, image: Image, kinds: tuple[str, ...] | list[str],
                 head: HeadState | None = None) -> tuple[list[PointFeature], dict[str, float]]:
@@ -310,6 +314,23 @@ class FeaturesService(Service):
             self.bus.count(f"marker_{'found' if out.marker.found else 'missed'}")
         if "objects" in req.kinds:
             self.bus.count("overhead_segmented" if not out.message else "overhead_unsegmented")
+        return out
+
+    def on_assembly(self, req: AssemblyRequest) -> AssemblyReply:
+        """One assembly measurement on both images of a frame captured after
+        ``req.not_before_ns`` (:mod:`services.features.assembly`)."""
+        with self._on_request():
+            frame = self._capture(req.not_before_ns, req.timeout_s)
+            trace = [*frame.header.trace, Stamp(stage="features_rx", stamp_ns=time.time_ns())]
+            reply = AssemblyReply(
+                header=self.bus.header(stamp_ns=frame.header.stamp_ns, trace=trace,
+                                       stage="features"),
+                action=req.action, ok=False, message="", capture_ns=frame.header.stamp_ns,
+            )  # fmt: skip
+            out = measure_assembly(req, [self._grey(frame.left), self._grey(frame.right)], reply)
+        self.bus.count(f"assembly_{req.action}_{'ok' if out.ok else 'refused'}")
+        if not out.ok:
+            log.warning("assembly measurement refused: %s", out.message)
         return out
 
     def on_inspect(self, req: InspectRequest) -> InspectReply:

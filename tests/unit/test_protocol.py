@@ -116,6 +116,20 @@ def examples() -> dict[type, m.Message]:
             )],
             m_per_px=0.0005,
         ),
+        m.AssemblyRequest(
+            header=hdr(), action="peg", not_before_ns=5,
+            plates=[m.PlateSeen(corners_px=[(137.0, 173.0), (553.0, 171.0), (553.0, 279.0),
+                                            (89.0, 278.0)], vanishing_h=(0.99, 0.01, 0.0))],
+            hole_centre_plate_m=(-0.042, -0.101), hole_radius_m=0.0225,
+            peg_outline_px=[[(150.0, 160.0), (170.0, 165.0), (160.0, 170.0), (140.0, 168.0),
+                             (130.0, 162.0)]],
+        ),
+        m.AssemblyReply(
+            header=hdr(), action="peg", ok=True, message="", capture_ns=7,
+            peg=[m.HalfEllipseSeen(tangent_px=(158.4, 168.7), centre_px=(158.0, 158.0),
+                                   a_px=29.0, b_px=10.6, angle_rad=0.02, coverage=1.02,
+                                   rms_px=0.06)],
+        ),
         m.ServoStatus(header=hdr(), task="tour", cycle=1, q=[1.0], q_star=[2.0]),
         m.Calibrated(
             header=hdr(),

@@ -22,6 +22,8 @@ from protocol.messages import (
     ArmCommand,
     ArmState,
     ArmStateMsg,
+    AssemblyReply,
+    AssemblyRequest,
     CaptureRequest,
     ColourFrame,
     CommandReply,
@@ -39,6 +41,7 @@ from protocol.messages import (
     MoveRelative,
     OverheadFeatures,
     OverheadRequest,
+    PlateSeen,
     SpotReferenceReply,
     SpotReferenceRequest,
     StereoFrame,
@@ -266,6 +269,32 @@ class CellClient:
         )
         return self.bus.request(
             self.keys.features_inspect, req, InspectReply, timeout_s=timeout_s + 5.0,
+            kind="state",
+        )  # fmt: skip
+
+    def assembly(self, action: str, not_before_ns: int = 0, *,
+                 plates: Sequence[PlateSeen] = (),
+                 hole_centre_plate_m: tuple[float, float] = (0.0, 0.0),
+                 hole_radius_m: float = 0.0,
+                 peg_outline_px: Sequence[Sequence[tuple[float, float]]] = (),
+                 rule: str = "vanishing", record_dir: str = "",
+                 timeout_s: float = 5.0) -> AssemblyReply:  # fmt: skip
+        """One assembly measurement on both stereo images (``action``: one of
+        :data:`protocol.messages.ASSEMBLY_ACTIONS`); a refusal comes back as ``ok=False``."""
+        req = AssemblyRequest(
+            header=self.bus.header(stage="assembly"),
+            action=action,  # type: ignore[arg-type]
+            not_before_ns=not_before_ns,
+            plates=list(plates),
+            hole_centre_plate_m=hole_centre_plate_m,
+            hole_radius_m=hole_radius_m,
+            peg_outline_px=[list(o) for o in peg_outline_px],
+            rule=rule,  # type: ignore[arg-type]
+            record_dir=record_dir,
+            timeout_s=timeout_s,
+        )
+        return self.bus.request(
+            self.keys.features_assembly, req, AssemblyReply, timeout_s=timeout_s + 5.0,
             kind="state",
         )  # fmt: skip
 

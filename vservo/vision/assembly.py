@@ -46,6 +46,7 @@ __all__ = ["TANGENT_RULES", "PlateLines", "TangentFeature", "TangentRule", "hole
            "peg_feature", "plate_lines", "predicted_ellipse", "window_of"]  # fmt: skip
 
 TangentRule = Literal["vanishing", "parallel"]
+DEFAULT_EDGES = EdgeParams()
 TANGENT_RULES: tuple[TangentRule, ...] = ("vanishing", "parallel")
 
 
@@ -143,7 +144,8 @@ def _search(outline_px: FloatArray, size_tol: float) -> EllipseSearch:
     ratio = e.b_px / e.a_px
     return EllipseSearch(
         a_range_px=(e.a_px * (1 - size_tol), e.a_px * (1 + size_tol)),
-        b_over_a_range=(max(0.05, ratio * (1 - 2 * size_tol)), min(0.98, ratio * (1 + 2 * size_tol))),
+        b_over_a_range=(max(0.05, ratio * (1 - 2 * size_tol)),
+                        min(0.98, ratio * (1 + 2 * size_tol))),
         prior=ShapePrior(e),
     )
 
@@ -154,7 +156,7 @@ def hole_feature(
     centre_plate_m: npt.ArrayLike,
     radius_m: float,
     rule: TangentRule = "vanishing",
-    edges: EdgeParams = EdgeParams(),
+    edges: EdgeParams = DEFAULT_EDGES,
     size_tol: float = 0.2,
 ) -> TangentFeature:
     """The round hole at ``centre_plate_m`` (2,) of ``radius_m``: its lower half-ellipse
@@ -175,7 +177,7 @@ def peg_feature(
     plate: PlateLines,
     predicted_outline_px: npt.ArrayLike,
     rule: TangentRule = "vanishing",
-    edges: EdgeParams = EdgeParams(),
+    edges: EdgeParams = DEFAULT_EDGES,
     size_tol: float = 0.15,
     margin_px: float | None = None,
     exclude: HalfEllipse | None = None,
@@ -194,7 +196,7 @@ def peg_feature(
     outline = np.asarray(predicted_outline_px, float).reshape(-1, 2)
     m = (0.35 * float(np.ptp(outline[:, 0])) + 4.0) if margin_px is None else margin_px
     x0, y0, x1, y1 = window_of(outline, m, img.shape[:2])
-    top = int(math.floor(float(outline[:, 1].mean()) - 0.5 * float(np.ptp(outline[:, 1])) - m / 2))
+    top = math.floor(float(outline[:, 1].mean()) - 0.5 * float(np.ptp(outline[:, 1])) - m / 2)
     win = (x0, max(y0, top), x1, y1)
     pts = edge_points(img, win, edges)
     if exclude is not None and len(pts):

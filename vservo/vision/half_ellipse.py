@@ -182,7 +182,7 @@ def _hough(edges: EdgePoints, s: EllipseSearch, top: int = 6) -> list[tuple[Elli
     V = P if len(P) <= s.max_voters else P[np.linspace(0, len(P) - 1, s.max_voters
                                                        ).astype(np.intp)]  # fmt: skip
     a_lo, a_hi = s.a_range_px
-    nb = int(math.ceil(s.b_over_a_range[1] * a_hi)) + 3
+    nb = math.ceil(s.b_over_a_range[1] * a_hi) + 3
     cands: list[tuple[int, int, int, int]] = []  # (count, i, j, b bin)
     for i in ends:
         d = P[ends] - P[i]
@@ -226,11 +226,12 @@ def _hough(edges: EdgePoints, s: EllipseSearch, top: int = 6) -> list[tuple[Elli
             cands.append((int(cnt[row]), int(i), int(js[row]), int(k[row])))
     cands.sort(reverse=True)
     out: list[tuple[Ellipse, int]] = []
-    for _, i, j, k in cands[:top]:
-        e = P[j] - P[i]
+    for _, e0, e1, k in cands[:top]:
+        e = P[e1] - P[e0]
         a = 0.5 * float(np.hypot(*e))
         u = e / (2 * a)
-        cand = Ellipse(tuple(0.5 * (P[i] + P[j])), a, float(k), math.atan2(u[1], u[0]))
+        mid = 0.5 * (P[e0] + P[e1])
+        cand = Ellipse((float(mid[0]), float(mid[1])), a, float(k), math.atan2(u[1], u[0]))
         voters = _near(cand, P, 1.5)
         agree = np.abs(np.sum(_ellipse_normals(cand, P[voters]) * Nrm[voters], axis=1))
         out.append((cand, int(np.count_nonzero(agree >= s.vote_normal_cos))))
@@ -351,6 +352,8 @@ def find_lower_half_ellipse(edges: EdgePoints, search: EllipseSearch) -> HalfEll
         cover = len(pts) / _half_perimeter(e.a_px, e.b_px)
         if best is None or cover > best.coverage:
             best = HalfEllipse(e, pts, votes, float(min(cover, 9.99)), rms)
+        if best.coverage >= 0.9:  # the whole half seen: no other candidate can beat it
+            break
     if best is None:
         e0 = hits[0][0]
         raise EllipseNotFoundError(

@@ -108,7 +108,12 @@ class AssemblyScene:
         n = np.cross([0.0, 0.0, 1.0], u)
         R = np.column_stack([[0.0, 0.0, 1.0], n, u])
         tip = bottom + np.array([0.0, 0.0, GRASP.height_m]) + (rad + GRASP.tip_beyond_m) * u
-        q = self.ph.kinematics.ik_nearest(tip, R, self._q)
+        # from the last hold, to the arm driver's tolerances (the nearest-solution search
+        # with its seven seeds takes a second)
+        q = self.ph.kinematics.ik(tip, R, self._q, pos_tol_m=1e-6, rot_tol_rad=1e-4,
+                                  max_iter=300)  # fmt: skip
+        if not q.converged:
+            q = self.ph.kinematics.ik_nearest(tip, R, self._q)
         if q.pos_err_m > 1e-4 or q.rot_err_rad > 0.01:
             raise RuntimeError(f"no IK for the hold ({q.pos_err_m:.4f} m, {q.rot_err_rad:.3f})")
         self._q = q.q
@@ -134,15 +139,16 @@ class AssemblyScene:
         if n @ xs < 0:
             near = near - 2 * xs
         far = near - 2 * np.sign(n @ xs) * xs
-        return Truth(
-            tuple(c.image_points((hc + hole_radius_m(hole) * n)[None])[0] for c in cams),
-            tuple(c.image_points((bottom_base_m + peg_radius_m(peg) * n)[None])[0]
-                  for c in cams),  # fmt: skip
-            tuple(c.image_points(near) for c in cams),
-            tuple(c.image_points(far) for c in cams),
-            hc,
-            np.asarray(bottom_base_m, float),
-        )  # type: ignore[arg-type]
+        left, right = cams
+
+        def both(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            return left.image_points(X), right.image_points(X)
+
+        hole_t = hc + hole_radius_m(hole) * n
+        peg_t = np.asarray(bottom_base_m, float) + peg_radius_m(peg) * n
+        (hl, hr), (pl, pr) = both(hole_t[None]), both(peg_t[None])
+        return Truth((hl[0], hr[0]), (pl[0], pr[0]), both(near), both(far), hc,
+                     np.asarray(bottom_base_m, float))
 
     def render(self, light_level: float = 1.0, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """(480, 640) uint8 left and right images, focused at the view's focus."""
@@ -153,7 +159,6 @@ class AssemblyScene:
 
     def put_board(self, dx_m: float, dy_m: float, yaw_deg: float) -> None:
         """The board moved on the table by (dx, dy) and turned about the vertical."""
-        p, _ = self.ph.body_pose(N.BOARD)
         c, s = math.cos(math.radians(yaw_deg) / 2), math.sin(math.radians(yaw_deg) / 2)
         home = np.array(self.ph.model.body(N.BOARD).pos)
         self.ph.place_body(N.BOARD, home + np.array([dx_m, dy_m, 0.0]),
