@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from dataclasses import dataclass
 
-from vservo.cell import ARM_BOX_MARGIN_M, HANDLING_BOX, WORKING_SPACE, WorkingSpace
+from vservo.cell import ARM_BOX_MARGIN_M, ASSEMBLY_BOX, HANDLING_BOX, WORKING_SPACE, WorkingSpace
 from vservo.errors import ConfigError
 from vservo.runtime.config import config_from_args, config_parser, flag
 
@@ -27,8 +27,10 @@ class ArmConfig:
     """Commands older than this (by their header stamp) are refused as stale."""
     box_margin_m: float = flag(ARM_BOX_MARGIN_M, help="allowed margin around the working space")
     """Targets outside the working space grown by this margin are refused (see :attr:`box`)."""
-    handling: bool = flag(True, help="also accept targets over the objects area (grasping)")
-    """Targets in :data:`vservo.cell.HANDLING_BOX` are accepted too (Sections 6-7)."""
+    handling: bool = flag(True, help="also accept targets over the objects area (grasping) "
+                          "and over the board (assembly)")
+    """Targets in :data:`vservo.cell.HANDLING_BOX` (Sections 6-7) and
+    :data:`vservo.cell.ASSEMBLY_BOX` (Section 8) are accepted too."""
     joint_margin_deg: float = 5.0
     """A joint solution this close to a joint limit is refused."""
     slow_condition: float = 17.0
@@ -46,9 +48,12 @@ class ArmConfig:
         return WORKING_SPACE.grown(self.box_margin_m)
 
     @property
-    def handling_box(self) -> WorkingSpace | None:
-        """The volume over the objects area where targets are accepted too, or None."""
-        return HANDLING_BOX if self.handling else None
+    def handling_boxes(self) -> tuple[tuple[str, WorkingSpace], ...]:
+        """The volumes (named) beside the working space where targets are accepted too."""
+        if not self.handling:
+            return ()
+        return (("the handling volume over the objects area", HANDLING_BOX),
+                ("the assembly volume over the board", ASSEMBLY_BOX))
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> ArmConfig:

@@ -284,11 +284,10 @@ class ArmService(Service):
                 "bad_orientation",
             )
         quat = quat / np.linalg.norm(quat)
-        box, handling = self.cfg.box, self.cfg.handling_box
-        if not (box.contains(target) or (handling is not None and handling.contains(target))):
-            also = "" if handling is None else (
-                f" and outside the handling volume over the objects area"
-                f" [{np.round(handling.lo, 3).tolist()}, {np.round(handling.hi, 3).tolist()}] m")
+        box, extra = self.cfg.box, self.cfg.handling_boxes
+        if not (box.contains(target) or any(b.contains(target) for _, b in extra)):
+            also = "".join(f" and outside {name} [{np.round(b.lo, 3).tolist()},"
+                           f" {np.round(b.hi, 3).tolist()}] m" for name, b in extra)  # fmt: skip
             raise Refusal(
                 f"target {np.round(target, 4).tolist()} m is outside the working space"
                 " and its safety margin"

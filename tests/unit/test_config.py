@@ -13,7 +13,7 @@ import pytest
 
 from protocol.keys import SERVICES
 from vservo import calib
-from vservo.cell import ARM_BOX, HANDLING_BOX, WORKING_SPACE
+from vservo.cell import ARM_BOX, ASSEMBLY_BOX, HANDLING_BOX, WORKING_SPACE
 from vservo.errors import ConfigError
 from vservo.runtime.config import add_flags, config_from_args, flag
 
@@ -105,11 +105,14 @@ def test_arm_box_follows_the_margin() -> None:
     cfg = ArmConfig.from_args(build_parser().parse_args(["--box-margin-m", "0.1"]))
     assert cfg.box == WORKING_SPACE.grown(0.1)
     # Over the objects area too (grasping), unless told not to.
-    assert cfg.handling_box == HANDLING_BOX
+    assert [b for _, b in cfg.handling_boxes] == [HANDLING_BOX, ASSEMBLY_BOX]
     assert HANDLING_BOX.contains(np.array([0.5, 0.45, 0.12]))
     assert not cfg.box.contains(np.array([0.5, 0.45, 0.12]))
+    # ... and over the board (assembly: a peg 15 mm over a hole, the hand tip 45 mm above)
+    assert ASSEMBLY_BOX.contains(np.array([0.51, -0.10, 0.28]))
+    assert not ArmConfig().box.contains(np.array([0.51, -0.10, 0.28]))
     off = ArmConfig.from_args(build_parser().parse_args(["--no-handling"]))
-    assert off.handling_box is None
+    assert off.handling_boxes == ()
     with pytest.raises(ConfigError, match="--max-speed-m-s must be in"):
         ArmConfig.from_args(build_parser().parse_args(["--max-speed-m-s", "3"]))
     with pytest.raises(ConfigError, match="--box-margin-m must be in"):

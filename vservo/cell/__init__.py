@@ -1,6 +1,8 @@
 """What every layer knows of the cell: the working space, the arm's box, the objects area and
 the gripper's calibration marker, the latency budgets."""
 
+from vservo.cell.board import ASSEMBLY_BOX as ASSEMBLY_BOX
+from vservo.cell.board import ASSEMBLY_SPACE as ASSEMBLY_SPACE
 from vservo.cell.board import BOARD_PLATE_SIZE_M as BOARD_PLATE_SIZE_M
 from vservo.cell.board import BOARD_VIEW as BOARD_VIEW
 from vservo.cell.handling import (

@@ -11,7 +11,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["BOARD_PLATE_SIZE_M", "BOARD_VIEW", "BoardView"]
+from vservo.cell.workspace import WorkingSpace
+
+__all__ = ["ASSEMBLY_BOX", "ASSEMBLY_SPACE", "BOARD_PLATE_SIZE_M", "BOARD_VIEW", "BoardView"]
 
 BOARD_PLATE_SIZE_M: tuple[float, float] = (0.18, 0.30)
 """(x, y) edge lengths of the plate's top face: x the short edges (towards the stereo
@@ -47,3 +49,16 @@ view angle is fixed by the head's place: the camera looks down on the plate at ~
 so the plate's 180 mm appear ~0.6 px/mm and its 300 mm ~1.55 px/mm). Focus at the plate
 centre's depth along the axis (1.484 m). Pan stays nominal: the plate centre is under the
 working-space centre, on which the left axis already verges."""
+
+
+ASSEMBLY_SPACE = WorkingSpace(centre_base_m=(0.55, 0.0, 0.285), size_m=(0.14, 0.24, 0.07))
+"""Where the assembly view is calibrated (Section 8, the hand tip with the fingers down,
+as Section 4's working space): over the plate (its top face at z = 0.22 m, centred under
+the working space), the finger tips 30-100 mm above it -- where the held pegs' bottom
+faces are while the servo runs. Seen by both cameras at the board view (image rows
+30-230 of 480, measured on the cell's true cameras)."""
+
+ASSEMBLY_BOX = WorkingSpace(centre_base_m=(0.55, 0.0, 0.3225), size_m=(0.30, 0.44, 0.155))
+"""Where the arm driver also accepts targets for the assembly: the hand tip 25-170 mm above
+the plate over it and the +-50 mm the board may stand off its place (beside the working
+space's box, which ends 70 mm above the plate)."""
