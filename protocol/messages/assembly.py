@@ -18,11 +18,11 @@ ASSEMBLY_ACTIONS: tuple[str, ...] = ("plate", "hole", "peg")
 * ``hole``: the round hole at ``hole_centre_plate_m`` of ``hole_radius_m``: its lower
   half-ellipse and tangent point (the servo's Q*);
 * ``peg``: the held cylinder's bottom face near ``peg_outline_px`` (the controller's
-  prediction): its lower half-ellipse and tangent point (the servo's Q(t)); with
-  ``hole`` given it is measured too and its rim left out of the peg's search.
+  prediction): its lower half-ellipse and tangent point (the servo's Q(t)); the hole's rim
+  (``hole_seen``, or measured in this frame) is left out of the peg's search.
 """
 
-TangentRuleName = Literal["vanishing", "parallel"]
+TangentRuleName = Literal["vanishing", "parallel", "centre"]
 MAX_OUTLINE = 256
 
 Quad = Annotated[list[Pair], Meta(min_length=4, max_length=4)]
@@ -64,9 +64,14 @@ class AssemblyRequest(Message, kw_only=True):
     """``hole`` (and ``peg``, if > 0): the round hole chosen (Section 7)."""
     peg_outline_px: Annotated[list[Outline], Meta(max_length=2)] = []
     """``peg``: the bottom face's circle as the calibration projects it, left then right."""
+    hole_seen: Annotated[list[HalfEllipseSeen], Meta(max_length=2)] = []
+    """``peg``: the hole as a ``hole`` request measured it (the hand away), left then right:
+    its rim is left out of the peg's search (the peg hides part of it now). Empty with
+    ``hole_radius_m`` > 0: the hole is measured in this frame too."""
     rule: TangentRuleName = "vanishing"
-    """The tangent points' direction: through the edges' vanishing point, or the near edge
-    translated keeping its image orientation (the paper's)."""
+    """Which point of each half-ellipse: the tangent point through the edges' vanishing
+    point, the tangent point of the near edge translated keeping its image orientation
+    (the paper's), or the ellipse's centre (a tilted peg's tangent point slides)."""
     record_dir: Text = ""
     """Where the features service also writes both images with what it found drawn."""
     timeout_s: Annotated[float, Meta(gt=0, le=60)] = 3.0

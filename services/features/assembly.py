@@ -30,6 +30,7 @@ from vservo.vision.assembly import (
     plate_lines,
 )
 from vservo.vision.board import find_plate
+from vservo.vision.half_ellipse import Ellipse
 
 __all__ = ["measure_assembly"]
 
@@ -96,7 +97,10 @@ def measure_assembly(req: AssemblyRequest, images: Sequence[np.ndarray],
         plates = _plates(req, images)
         holes: list[TangentFeature] = []
         pegs: list[TangentFeature] = []
-        want_hole = req.action == "hole" or (req.action == "peg" and req.hole_radius_m > 0)
+        want_hole = req.action == "hole" or (req.action == "peg" and req.hole_radius_m > 0
+                                              and not req.hole_seen)
+        if req.hole_seen and len(req.hole_seen) != 2:
+            raise VisionError(f"hole_seen needs the hole in both images, got {len(req.hole_seen)}")
         if req.action == "peg" and len(req.peg_outline_px) != 2:
             raise VisionError("a 'peg' request needs the predicted outline in both images, "
                               f"got {len(req.peg_outline_px)}")  # fmt: skip
@@ -109,8 +113,10 @@ def measure_assembly(req: AssemblyRequest, images: Sequence[np.ndarray],
                 if h is not None:
                     holes.append(h)
                 if req.action == "peg":
+                    rim = (h.half.ellipse if h is not None else
+                           _ellipse(req.hole_seen[i]) if req.hole_seen else None)  # fmt: skip
                     pegs.append(peg_feature(img, pl, np.asarray(req.peg_outline_px[i], float),
-                                            req.rule, exclude=h.half if h else None))  # fmt: skip
+                                            req.rule, exclude=rim))  # fmt: skip
             except VisionError as exc:
                 what = "hole" if want_hole and len(holes) <= i else "peg"
                 raise VisionError(f"{side} image, {what}: {exc}") from None
@@ -120,6 +126,10 @@ def measure_assembly(req: AssemblyRequest, images: Sequence[np.ndarray],
         return _with(reply, ok=False, message=str(exc))
     return _with(reply, ok=True, message="", plates=[_plate_msg(p) for p in plates],
                  hole=[_seen(h) for h in holes], peg=[_seen(p) for p in pegs])  # fmt: skip
+
+
+def _ellipse(h: HalfEllipseSeen) -> Ellipse:
+    return Ellipse(h.centre_px, h.a_px, h.b_px, h.angle_rad)
 
 
 def _with(reply: AssemblyReply, **kw: object) -> AssemblyReply:

@@ -51,12 +51,14 @@ centre's depth along the axis (1.484 m). Pan stays nominal: the plate centre is 
 working-space centre, on which the left axis already verges."""
 
 
-ASSEMBLY_SPACE = WorkingSpace(centre_base_m=(0.55, 0.0, 0.285), size_m=(0.14, 0.24, 0.07))
+ASSEMBLY_SPACE = WorkingSpace(centre_base_m=(0.55, 0.0, 0.305), size_m=(0.14, 0.24, 0.07))
 """Where the assembly view is calibrated (Section 8, the hand tip with the fingers down,
 as Section 4's working space): over the plate (its top face at z = 0.22 m, centred under
-the working space), the finger tips 30-100 mm above it -- where the held pegs' bottom
-faces are while the servo runs. Seen by both cameras at the board view (image rows
-30-230 of 480, measured on the cell's true cameras)."""
+the working space), the finger tips 50-120 mm above it -- just above where the held pegs'
+bottom faces are while the servo runs (the DLT's model is linear: a few centimetres below
+its samples it holds). Lower, the fingers are seen against the holes and the detector
+takes the holes for fingers (measured: 2 of 8 places at 30 mm). Seen by both cameras at
+the board view (image rows 0-200 of 480, measured on the cell's true cameras)."""
 
 ASSEMBLY_BOX = WorkingSpace(centre_base_m=(0.55, 0.0, 0.3225), size_m=(0.30, 0.44, 0.155))
 """Where the arm driver also accepts targets for the assembly: the hand tip 25-170 mm above

@@ -73,9 +73,10 @@ def board_normal(Ms: Sequence[npt.ArrayLike], near_left_px: Sequence[npt.ArrayLi
 
 def assembly_goal(Ms: Sequence[npt.ArrayLike], hole_tangent_px: Sequence[npt.ArrayLike],
                   normal_base: npt.ArrayLike, hole_radius_m: float, peg_radius_m: float,
-                  hover_m: float) -> AssemblyGoal:  # fmt: skip
+                  hover_m: float, tangent: bool = True) -> AssemblyGoal:  # fmt: skip
     """Q* for the peg's tangent points ``hover_m`` above the hole, centred on it (module
-    docstring); ``hole_tangent_px``: the hole's tangent point in each image."""
+    docstring); ``hole_tangent_px``: the hole's tangent point in each image. ``tangent``
+    False: the points are the ellipses' centres (no clearance offset)."""
     if not (math.isfinite(hover_m) and hover_m >= 0.0):
         raise ServoError(f"hover height {hover_m!r} m: give a height >= 0")
     if peg_radius_m > hole_radius_m:
@@ -83,7 +84,8 @@ def assembly_goal(Ms: Sequence[npt.ArrayLike], hole_tangent_px: Sequence[npt.Arr
                          f"(radius {hole_radius_m * 1e3:.1f} mm): choose another hole")  # fmt: skip
     n = np.asarray(normal_base, float)
     x_h = triangulate(Ms, [np.asarray(p, float) for p in hole_tangent_px])
-    x_g = x_h + np.array([0.0, 0.0, hover_m]) - (hole_radius_m - peg_radius_m) * n
+    rim = (hole_radius_m - peg_radius_m) if tangent else 0.0
+    x_g = x_h + np.array([0.0, 0.0, hover_m]) - rim * n
     q = np.concatenate([project(M, x_g) for M in Ms])
     return AssemblyGoal(frozen(q), frozen(x_h), frozen(x_g), frozen(n))
 

@@ -29,6 +29,7 @@ from protocol.messages import (
     CommandReply,
     Features,
     Gripper,
+    HalfEllipseSeen,
     HeadCommand,
     HeadState,
     InspectReply,
@@ -277,6 +278,7 @@ class CellClient:
                  hole_centre_plate_m: tuple[float, float] = (0.0, 0.0),
                  hole_radius_m: float = 0.0,
                  peg_outline_px: Sequence[Sequence[tuple[float, float]]] = (),
+                 hole_seen: Sequence[HalfEllipseSeen] = (),
                  rule: str = "vanishing", record_dir: str = "",
                  timeout_s: float = 5.0) -> AssemblyReply:  # fmt: skip
         """One assembly measurement on both stereo images (``action``: one of
@@ -289,6 +291,7 @@ class CellClient:
             hole_centre_plate_m=hole_centre_plate_m,
             hole_radius_m=hole_radius_m,
             peg_outline_px=[list(o) for o in peg_outline_px],
+            hole_seen=list(hole_seen),
             rule=rule,  # type: ignore[arg-type]
             record_dir=record_dir,
             timeout_s=timeout_s,

@@ -18,6 +18,12 @@ point (``rule="vanishing"``, the default: exact under perspective, measured ~0.1
 the true projection on the cell's images) or as the paper does, the near edge translated
 keeping its image orientation (``rule="parallel"``: off by 0.2-0.7 px in x where the
 edges converge).
+
+Beyond the paper, ``rule="centre"`` takes the ellipse's centre instead (the image of the
+circle's centre, to ~0.1 px at these sizes): the tangent point of a face that is not
+parallel to the board slides along the rim -- seen 24 deg from above, a peg tilted 5 deg
+in the jaws (measured on the live cell) puts it 3.5 mm beside the face's centre, and the
+servo aligns the wrong points; the centres correspond whatever the tilt.
 """
 
 from __future__ import annotations
@@ -45,9 +51,13 @@ from vservo.vs.arrays import FloatArray, frozen
 __all__ = ["TANGENT_RULES", "PlateLines", "TangentFeature", "TangentRule", "hole_feature",
            "peg_feature", "plate_lines", "predicted_ellipse", "window_of"]  # fmt: skip
 
-TangentRule = Literal["vanishing", "parallel"]
+TangentRule = Literal["vanishing", "parallel", "centre"]
 DEFAULT_EDGES = EdgeParams()
-TANGENT_RULES: tuple[TangentRule, ...] = ("vanishing", "parallel")
+PEG_MIN_COVERAGE = 0.35
+"""Of the peg's lower half, what must be seen: where its silhouette's bottom runs along the
+plate's far edge (a peg 15-20 mm over a hole of the far row) the edge's points are left
+out, and 47 % was measured on the live cell; the fit leans on the predicted shape."""
+TANGENT_RULES: tuple[TangentRule, ...] = ("vanishing", "parallel", "centre")
 
 
 @dataclass(frozen=True)
@@ -122,6 +132,8 @@ def window_of(outline_px: npt.ArrayLike, margin_px: float, shape_hw: tuple[int, 
 
 
 def _tangent(half: HalfEllipse, plate: PlateLines, rule: TangentRule) -> FloatArray:
+    if rule == "centre":
+        return np.asarray(half.ellipse.centre_px, float)
     v = plate.vanishing_h if rule == "vanishing" else plate.direction()
     return tangent_point(half.ellipse, v)
 
@@ -137,7 +149,7 @@ def predicted_ellipse(outline_px: npt.ArrayLike) -> Ellipse:
     return Ellipse((float(cx), float(cy)), float(a), float(b), math.remainder(th, math.pi))
 
 
-def _search(outline_px: FloatArray, size_tol: float) -> EllipseSearch:
+def _search(outline_px: FloatArray, size_tol: float, min_coverage: float = 0.5) -> EllipseSearch:
     """The size sought from a predicted outline (K, 2): its semi-axes +- ``size_tol``, and
     its shape as the fit's prior."""
     e = predicted_ellipse(outline_px)
@@ -147,6 +159,7 @@ def _search(outline_px: FloatArray, size_tol: float) -> EllipseSearch:
         b_over_a_range=(max(0.05, ratio * (1 - 2 * size_tol)),
                         min(0.98, ratio * (1 + 2 * size_tol))),
         prior=ShapePrior(e),
+        min_coverage=min_coverage,
     )
 
 
@@ -178,20 +191,22 @@ def peg_feature(
     predicted_outline_px: npt.ArrayLike,
     rule: TangentRule = "vanishing",
     edges: EdgeParams = DEFAULT_EDGES,
-    size_tol: float = 0.15,
+    size_tol: float = 0.08,
     margin_px: float | None = None,
-    exclude: HalfEllipse | None = None,
+    exclude: Ellipse | None = None,
     exclude_px: float = 2.0,
 ) -> TangentFeature:
     """The held cylinder's bottom face near ``predicted_outline_px`` (K, 2) (the face's
     circle as the calibration projects it): the silhouette's lower half-ellipse and its
     tangent point. Only the part of the window below the predicted centre's row minus half
     the outline's height is searched: the fingers and the hand are above it. Edge points
-    within ``exclude_px`` of ``exclude`` (the hole's half-ellipse) are left out: near the
+    within ``exclude_px`` of ``exclude`` (the hole's ellipse) are left out: near the
     board the hole's rim lies in the window, and its size is the peg's but for the
-    clearance. So are those on the plate's far and near edges (a straight edge tangent to
-    the silhouette's bottom, as the far edge is when a peg over the far row is seen
-    against it, pulls the fit's minor axis by 40 %)."""
+    clearance (``size_tol`` 8 %: the prediction's size is the calibration's, good to ~2 %;
+    at 15 % the large hole's rim, 12 % larger than the large peg, was taken for it). So
+    are those on the plate's far and near edges (a straight edge tangent to the
+    silhouette's bottom, as the far edge is when a peg over the far row is seen against
+    it, pulls the fit's minor axis by 40 %)."""
     img = np.asarray(gray)
     outline = np.asarray(predicted_outline_px, float).reshape(-1, 2)
     m = (0.35 * float(np.ptp(outline[:, 0])) + 4.0) if margin_px is None else margin_px
@@ -200,11 +215,11 @@ def peg_feature(
     win = (x0, max(y0, top), x1, y1)
     pts = edge_points(img, win, edges)
     if exclude is not None and len(pts):
-        pts = pts.subset(exclude.ellipse.distance_px(pts.xy_px) > exclude_px)
+        pts = pts.subset(exclude.distance_px(pts.xy_px) > exclude_px)
     for line in (plate.far_h, plate.near_h):
         if len(pts):
             off = np.abs(pts.xy_px @ line[:2] + line[2])
             along = np.abs(pts.normal @ line[:2]) > 0.9
             pts = pts.subset(~((off <= exclude_px) & along))
-    half = find_lower_half_ellipse(pts, _search(outline, size_tol))
+    half = find_lower_half_ellipse(pts, _search(outline, size_tol, PEG_MIN_COVERAGE))
     return TangentFeature(frozen(_tangent(half, plate, rule)), half, win, rule)

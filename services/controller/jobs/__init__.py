@@ -12,6 +12,8 @@ from dataclasses import dataclass
 from types import MappingProxyType
 
 from services.controller.jobs import (
+    assemble,
+    assembly_view,
     calibrate,
     calibrate_overhead,
     grasp,
@@ -65,6 +67,16 @@ _SPECS = (
         "inspect",
         inspect.job_inspect,
         "grasp an object, view its face, describe its shape, choose the hole it fits",
+    ),
+    JobSpec(
+        "calibrate_assembly",
+        assembly_view.job_calibrate_assembly,
+        "M1, M2 of the assembly view (the head on the board) from the hand tip over the board",
+    ),
+    JobSpec(
+        "assemble",
+        assemble.job_assemble,
+        "grasp and inspect a cylinder, servo it over its hole with both cameras, put it back",
     ),
     JobSpec(
         "servo_spot",

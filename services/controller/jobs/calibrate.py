@@ -38,7 +38,7 @@ from vservo.cell import WORKING_SPACE
 from vservo.errors import CalibrationError
 from vservo.vs import estimate_projection
 
-__all__ = ["MIN_USABLE", "calibration_places", "job_calibrate"]
+__all__ = ["MIN_USABLE", "calibration_places", "fit_cameras", "job_calibrate"]
 
 log = logging.getLogger("vservo.controller")
 
@@ -57,7 +57,7 @@ def calibration_places(params: Params) -> np.ndarray:
     return calib.sample_places(WORKING_SPACE, samples)
 
 
-def _fit_cameras(
+def fit_cameras(
     samples: list[TipSample],
 ) -> tuple[list[calib.CameraCalibration], np.ndarray, np.ndarray]:
     """M1, M2 by the DLT from the usable samples: the cameras, the places (N, 3) used and
@@ -160,7 +160,7 @@ def job_calibrate(ctx: JobContext, params: Params) -> tuple[str, Params]:
 
     templates = acquire_at_first_place(ctx, places) if do_templates else not_asked()
     samples = collect_samples(ctx, places, "calibrate")
-    cams, P, residuals = _fit_cameras(samples)
+    cams, P, residuals = fit_cameras(samples)
     if do_axes:
         for cam, cc in enumerate(cams):
             cc.axis = estimate_axis(ctx, cc.matrix, cam, axis_settings, image_size)

@@ -45,7 +45,7 @@ from vservo.handling.viewing import (
 from vservo.runtime.client import CommandRejected
 from vservo.vision.matching import choose_hole
 
-__all__ = ["HIGH_M", "job_inspect"]
+__all__ = ["HIGH_M", "job_inspect", "view_and_describe"]
 
 HIGH_M = 0.38
 """Hand-tip height above the table over the objects area on the way to and from the
@@ -96,7 +96,7 @@ def job_inspect(ctx: JobContext, params: Params) -> tuple[str, Params]:
                              f"{s['reason']}")  # fmt: skip
         t_held = time.monotonic()
         try:
-            out = _view_and_describe(ctx, v, plan, setup, record)
+            out = view_and_describe(ctx, v, plan, setup, record)
             record["peg_radius_mm"] = round(1e3 * out["peg_radius_m"], 2)
             record["peg_extent_mm"] = [round(1e3 * v, 2) for v in out["peg_extent_m"]]
             match = choose_hole(out["peg_features"], out["peg_radius_m"], holes, min_margin,
@@ -140,7 +140,7 @@ def job_inspect(ctx: JobContext, params: Params) -> tuple[str, Params]:
     return path, summary
 
 
-def _view_and_describe(ctx: JobContext, v: Viewer, plan: Any, setup: Any,
+def view_and_describe(ctx: JobContext, v: Viewer, plan: Any, setup: Any,
                        record: dict[str, Any]) -> dict[str, Any]:  # fmt: skip
     """Carry, approach, standardise, view, background: the peg's features and size."""
     c = ctx.client

@@ -67,7 +67,7 @@ def test_tangent_point_servo_centres_the_peg_over_the_hole(
                 [np.cos(th), np.sin(th), np.zeros_like(th)]) + PREDICTION_ERROR_M
             q = np.concatenate([
                 peg_feature(im, pl, np.asarray(project(M, circle)),
-                            exclude=h.half).tangent_px
+                            exclude=h.half.ellipse).tangent_px
                 for im, pl, M, h in zip(imgs, plates, Ms, holes, strict=True)])  # fmt: skip
             err = float(np.linalg.norm(goal.q_star_px - q))
             errs.append(err)

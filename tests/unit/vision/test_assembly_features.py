@@ -64,7 +64,7 @@ def _cases() -> Iterator[Case]:
                         hp = hole_feature(im, pl, _CENTRES[hole], hole_radius_m(hole),
                                           rule="parallel")  # fmt: skip
                         pred = sc.cam(N.STEREO_CAMERAS[i]).image_points(circle)
-                        pf = peg_feature(im, pl, pred, exclude=hf.half)
+                        pf = peg_feature(im, pl, pred, exclude=hf.half.ellipse)
                         yield Case(peg, hover, off, i, t, hf, hp, pf, pl.vanishing_h)
     finally:
         sc.close()
