@@ -13,8 +13,8 @@ from types import MappingProxyType
 
 from services.controller.jobs import (
     assemble,
-    assembly_view,
     calibrate,
+    calibrate_assembly,
     calibrate_overhead,
     grasp,
     grasp_all,
@@ -70,7 +70,7 @@ _SPECS = (
     ),
     JobSpec(
         "calibrate_assembly",
-        assembly_view.job_calibrate_assembly,
+        calibrate_assembly.job_calibrate_assembly,
         "M1, M2 of the assembly view (the head on the board) from the hand tip over the board",
     ),
     JobSpec(

@@ -9,7 +9,7 @@ images, the DLT -- saved beside the stereo calibration (``assembly_calibration.j
 the same format, its ``notes`` naming the calibration it was made with). No optical axes
 or sharp-view scan: the servo needs the matrices only.
 
-``calibrate_assembly`` (job) makes it; :func:`ensure_assembly_calibration` loads it, or
+The ``calibrate_assembly`` job makes it; :func:`ensure_assembly_calibration` loads it, or
 makes it first when it is missing or belongs to another calibration.
 """
 
@@ -22,15 +22,14 @@ import time
 from protocol.messages import CommandReply, HeadState
 from services.controller.jobs.calibrate import fit_cameras
 from services.controller.jobs.context import JobContext
-from services.controller.jobs.params import Params, bool_param, grid_param, str_param
 from services.controller.jobs.sampling import collect_samples
 from vservo import calib
 from vservo.cell import ASSEMBLY_SPACE, FINGERS_DOWN_QUAT
 from vservo.cell.board import BOARD_VIEW
 from vservo.errors import CalibrationError
 
-__all__ = ["ASSEMBLY_CALIBRATION", "assembly_calibration_path", "board_view",
-           "ensure_assembly_calibration", "job_calibrate_assembly"]  # fmt: skip
+__all__ = ["ASSEMBLY_CALIBRATION", "GRID", "assembly_calibration_path", "board_view",
+           "calibrate_view", "ensure_assembly_calibration", "restore"]  # fmt: skip
 
 log = logging.getLogger("vservo.controller")
 
@@ -114,24 +113,3 @@ def ensure_assembly_calibration(ctx: JobContext, cal: calib.Calibration, cal_pat
                 return acal, False
     acal, _ = calibrate_view(ctx, cal, path)
     return acal, True
-
-
-def job_calibrate_assembly(ctx: JobContext, params: Params) -> tuple[str, Params]:
-    """The assembly view's M1, M2 (module docstring).
-
-    Parameters: ``calibration`` (the stereo calibration it belongs to; default the
-    controller's), ``nx``, ``ny``, ``nz`` (the grid of places over the board, default
-    2, 3, 2), ``renew`` (default true: make it even when one exists)."""
-    cal_path = str_param(params, "calibration", ctx.calibration_path or calib.DEFAULT_PATH)
-    cal = calib.load(cal_path)
-    grid = grid_param(params, GRID, calib.GRID_MAX)
-    path = assembly_calibration_path(cal_path)
-    if not bool_param(params, "renew", True) and os.path.exists(path):
-        acal, wall = calib.load(path), 0.0
-    else:
-        acal, wall = calibrate_view(ctx, cal, path, grid)
-    ctx.status("calibrate_assembly", acal.samples, [], [], message=f"saved {path}", done=True)
-    return path, {"samples": acal.samples, "used": acal.samples_used,
-                  "rms_px_left": round(acal.cameras[0].rms_px, 4),
-                  "rms_px_right": round(acal.cameras[1].rms_px, 4),
-                  "elapsed_s": round(wall, 1), "path": path}  # fmt: skip

@@ -12,7 +12,7 @@ from services.controller.jobs import JOBS, JobSpec, get_job
 from vservo.errors import UnknownNameError
 
 EXPECTED = ("tour", "grid", "calibrate", "calibrate_overhead", "grasp", "grasp_all", "inspect",
-            "servo_spot", "look_and_move")
+            "calibrate_assembly", "assemble", "servo_spot", "look_and_move")
 
 
 def test_every_job_is_registered_once_with_a_summary() -> None:
@@ -35,8 +35,8 @@ def test_an_unknown_job_lists_the_valid_names() -> None:
     with pytest.raises(UnknownNameError) as exc:
         get_job("dance")
     assert str(exc.value) == (
-        "unknown job 'dance'; valid names: calibrate, calibrate_overhead, grasp, grasp_all, grid, "
-        "inspect, look_and_move, servo_spot, tour"
+        "unknown job 'dance'; valid names: assemble, calibrate, calibrate_assembly, "
+        "calibrate_overhead, grasp, grasp_all, grid, inspect, look_and_move, servo_spot, tour"
     )
 
 
