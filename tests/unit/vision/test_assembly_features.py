@@ -20,11 +20,14 @@ from vservo.cell.board import BOARD_PLATE_SIZE_M
 from vservo.vision.assembly import TangentFeature, hole_feature, peg_feature, plate_lines
 from vservo.vision.board import find_plate
 from vservo.vision.half_ellipse import Ellipse, tangent_point
+from vservo.vs import project
 from vservo.vs.lines import triangulate
 
 PAIRS = ((N.PEG_CYLINDER_LARGE, N.HOLE_CIRCLE_LARGE), (N.PEG_CYLINDER_SMALL, N.HOLE_CIRCLE_SMALL))
-HOVERS_M = (0.05, 0.02)
-OFFSETS_M = ((0.0, 0.0), (0.006, -0.005))
+POSES = {N.PEG_CYLINDER_LARGE: ((0.05, (0.0, 0.0)), (0.02, (0.006, -0.005))),
+         N.PEG_CYLINDER_SMALL: ((0.02, (0.0, 0.0)), (0.05, (0.006, -0.005)))}
+"""(hover m, (x, y) offset m) of the bottom face from the hole's centre: each peg aligned
+at one height and off at the other (the servo's start and end heights)."""
 PREDICTION_ERROR_M = np.array([0.003, -0.002, 0.002])
 """The bottom face's circle as the controller would predict it: the grasp's and the
 calibration's errors, a few millimetres."""
@@ -52,20 +55,19 @@ def _cases() -> Iterator[Case]:
         # peg in front of the plate's far edge hides what find_plate needs)
         plates = [plate_lines(find_plate(im), BOARD_PLATE_SIZE_M) for im in sc.render()]
         for peg, hole in PAIRS:
-            for hover in HOVERS_M:
-                for off in OFFSETS_M:
-                    t = sc.hold(peg, hole, hover, off)
-                    imgs = sc.render(float(rng.uniform(0.6, 1.4)), int(rng.integers(1 << 16)))
-                    th = np.linspace(0.0, 2.0 * math.pi, 64, endpoint=False)
-                    circle = t.bottom_centre_base_m + peg_radius_m(peg) * np.column_stack(
-                        [np.cos(th), np.sin(th), np.zeros_like(th)]) + PREDICTION_ERROR_M
-                    for i, (im, pl) in enumerate(zip(imgs, plates, strict=True)):
-                        hf = hole_feature(im, pl, _CENTRES[hole], hole_radius_m(hole))
-                        hp = hole_feature(im, pl, _CENTRES[hole], hole_radius_m(hole),
-                                          rule="parallel")  # fmt: skip
-                        pred = sc.cam(N.STEREO_CAMERAS[i]).image_points(circle)
-                        pf = peg_feature(im, pl, pred, exclude=hf.half.ellipse)
-                        yield Case(peg, hover, off, i, t, hf, hp, pf, pl.vanishing_h)
+            for hover, off in POSES[peg]:
+                t = sc.hold(peg, hole, hover, off)
+                imgs = sc.render(float(rng.uniform(0.6, 1.4)), int(rng.integers(1 << 16)))
+                th = np.linspace(0.0, 2.0 * math.pi, 64, endpoint=False)
+                circle = t.bottom_centre_base_m + peg_radius_m(peg) * np.column_stack(
+                    [np.cos(th), np.sin(th), np.zeros_like(th)]) + PREDICTION_ERROR_M
+                for i, (im, pl) in enumerate(zip(imgs, plates, strict=True)):
+                    hf = hole_feature(im, pl, _CENTRES[hole], hole_radius_m(hole))
+                    hp = hole_feature(im, pl, _CENTRES[hole], hole_radius_m(hole),
+                                      rule="parallel")  # fmt: skip
+                    pred = sc.cam(N.STEREO_CAMERAS[i]).image_points(circle)
+                    pf = peg_feature(im, pl, pred, exclude=hf.half.ellipse)
+                    yield Case(peg, hover, off, i, t, hf, hp, pf, pl.vanishing_h)
     finally:
         sc.close()
 
@@ -140,6 +142,12 @@ def test_tangent_points_correspond_between_the_images(cases: list[Case]) -> None
         H = triangulate(P, [left.hole.tangent_px, right.hole.tangent_px])
         H_true = triangulate(P, list(t.hole_tangent_px))
         assert np.linalg.norm(H - H_true) < 1.5e-3
+        # the ellipses' centres (``rule="centre"``) are the circles' centres' images
+        for c, Pc in ((left, P[0]), (right, P[1])):
+            for f, X, tol in ((c.hole, t.hole_centre_base_m, 0.3),
+                              (c.peg_feature, t.bottom_centre_base_m, 0.5)):  # fmt: skip
+                off = np.hypot(*(np.asarray(f.half.ellipse.centre_px) - project(Pc, X)))
+                assert off < tol, (c.peg, c.hover_m, c.camera, off)
 
 
 def _peer(pts: np.ndarray, fit: str) -> Ellipse:
