@@ -25,11 +25,9 @@ import numpy as np
 
 from services.controller.jobs.assembly_servo import AssemblyServo, AssemblySpec, start_tip
 from services.controller.jobs.assembly_view import board_view, ensure_assembly_calibration
-from services.controller.jobs.board_view import look_at_board
 from services.controller.jobs.context import JobContext
-from services.controller.jobs.grasp import _choose
-from services.controller.jobs.grasping import attempts_summary, grasper_for
-from services.controller.jobs.inspect import HIGH_M, view_and_describe
+from services.controller.jobs.grasping import grasper_for
+from services.controller.jobs.inspect import HIGH_M, set_up_and_grasp, view_and_describe
 from services.controller.jobs.params import (
     Params,
     bool_param,
@@ -41,7 +39,7 @@ from services.controller.jobs.params import (
 from services.controller.jobs.viewing import Viewer
 from vservo import calib
 from vservo.cell import GRASP
-from vservo.errors import GraspError, ServoError, VservoError
+from vservo.errors import ServoError, VservoError
 from vservo.runtime.client import CommandRejected
 from vservo.vision.assembly import TANGENT_RULES
 from vservo.vision.matching import choose_hole
@@ -84,21 +82,8 @@ def job_assemble(ctx: JobContext, params: Params) -> tuple[str, Params]:
                                                    bool_param(params, "renew_assembly", False))
         record["assembly_calibration"] = {"made_now": made_a, "rms_px": [
             acal.cameras[0].rms_px, acal.cameras[1].rms_px], "samples": acal.samples_used}
-        setup, made = v.ensure_setup(cal_path, bool_param(params, "renew_setup", False))
-        record["setup"] = {**setup.__dict__, "made_now": made}
-        v.restore_head()
-        g.park()
-        holes = look_at_board(ctx, v)
-        record["holes"] = holes
-        park = g.park()
-        _, regions = g.look(park.done_ns)
-        seen = _choose(g, regions, params)
-        attempts, plan = g.take_with_retry(seen, [r for r in regions if r is not seen],
-                                           "assemble", retries)  # fmt: skip
-        record["grasp"] = [a.record() for a in attempts]
-        if plan is None:
-            raise GraspError(f"the object was not held after {len(attempts)} attempt(s): "
-                             f"{attempts_summary(attempts)['reason']}")  # fmt: skip
+        setup, _, holes, plan = set_up_and_grasp(ctx, v, g, cal_path, params, record,
+                                                 "assemble", retries)  # fmt: skip
         quat = tuple(float(q) for q in plan.quat_tip_base)
         try:
             out = view_and_describe(ctx, v, plan, setup, record)

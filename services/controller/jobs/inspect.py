@@ -27,15 +27,17 @@ from services.controller.jobs.board_view import look_at_board
 from services.controller.jobs.context import JobContext
 from services.controller.jobs.grasp import _choose
 from services.controller.jobs.grasping import (
+    Grasper,
     attempts_summary,
     grasper_for,
 )
 from services.controller.jobs.params import Params, bool_param, float_param, int_param, str_param
-from services.controller.jobs.viewing import Viewer
+from services.controller.jobs.viewing import Setup, Viewer
 from vservo import calib
 from vservo.cell import GRASP
 from vservo.cell.handling import quat_matrix
 from vservo.errors import GraspError, InspectionError, VservoError
+from vservo.handling import GraspPlan
 from vservo.handling.viewing import (
     face_in_tool,
     face_scale_m_per_px,
@@ -45,11 +47,37 @@ from vservo.handling.viewing import (
 from vservo.runtime.client import CommandRejected
 from vservo.vision.matching import choose_hole
 
-__all__ = ["HIGH_M", "job_inspect", "view_and_describe"]
+__all__ = ["HIGH_M", "job_inspect", "set_up_and_grasp", "view_and_describe"]
 
 HIGH_M = 0.38
 """Hand-tip height above the table over the objects area on the way to and from the
 working space (the board's top is at 0.22 m, the arm driver accepts up to 0.40 m there)."""
+
+
+def set_up_and_grasp(ctx: JobContext, v: Viewer, g: Grasper, cal_path: str, params: Params,
+                     record: dict[str, Any], task: str, retries: int
+                     ) -> tuple[Setup, bool, list[dict[str, Any]], GraspPlan]:  # fmt: skip
+    """Steps 1-2 (module docstring): the viewing set-up, the board's holes, the object
+    taken (GraspError when it is not held). Returns the set-up, whether it was made now,
+    the holes and the grasp; each goes into ``record``."""
+    setup, made = v.ensure_setup(cal_path, bool_param(params, "renew_setup", False))
+    record["setup"] = {**setup.__dict__, "made_now": made}
+    v.restore_head()
+    g.park()
+    # The board first: the hand at the park pose is above the board's view.
+    holes = look_at_board(ctx, v)
+    record["holes"] = holes
+    park = g.park()
+    _, regions = g.look(park.done_ns)
+    seen = _choose(g, regions, params)
+    others = [r for r in regions if r is not seen]
+    attempts, plan = g.take_with_retry(seen, others, task, retries)
+    record["grasp"] = [a.record() for a in attempts]
+    if plan is None:
+        s = attempts_summary(attempts)
+        raise GraspError(f"the object was not held after {len(attempts)} attempt(s): "
+                         f"{s['reason']}")  # fmt: skip
+    return setup, made, holes, plan
 
 
 def _region_record(r: Any) -> dict[str, Any]:
@@ -77,23 +105,8 @@ def job_inspect(ctx: JobContext, params: Params) -> tuple[str, Params]:
     record: dict[str, Any] = {"calibration": cal_path}
     c = ctx.client
     try:
-        setup, made = v.ensure_setup(cal_path, bool_param(params, "renew_setup", False))
-        record["setup"] = {**setup.__dict__, "made_now": made}
-        v.restore_head()
-        g.park()
-        # The board first: the hand at the park pose is above the board's view.
-        holes = look_at_board(ctx, v)
-        record["holes"] = holes
-        park = g.park()
-        _, regions = g.look(park.done_ns)
-        seen = _choose(g, regions, params)
-        others = [r for r in regions if r is not seen]
-        attempts, plan = g.take_with_retry(seen, others, "inspect", retries)
-        record["grasp"] = [a.record() for a in attempts]
-        if plan is None:
-            s = attempts_summary(attempts)
-            raise GraspError(f"the object was not held after {len(attempts)} attempt(s): "
-                             f"{s['reason']}")  # fmt: skip
+        setup, made, holes, plan = set_up_and_grasp(ctx, v, g, cal_path, params, record,
+                                                    "inspect", retries)  # fmt: skip
         t_held = time.monotonic()
         try:
             out = view_and_describe(ctx, v, plan, setup, record)

@@ -187,9 +187,11 @@ def test_side_wall_is_not_face(cell: Cell) -> None:
     assert _iou(face, c.truth) > _iou(sil, c.truth)
 
 
-def _live() -> tuple[dict[str, Any], ObjectRegion]:
-    meta = json.loads((DATA / "live_cylinder_small.json").read_text())
-    img = {k: np.asarray(cv2.imread(str(DATA / f"{k}.png"), cv2.IMREAD_GRAYSCALE), np.uint8)
+def _live_case(d: Path, meta_name: str) -> tuple[dict[str, Any], dict[str, np.ndarray],
+                                                FingerPattern, FingerGeometry]:  # fmt: skip
+    """A live cell's view saved in ``d``: its meta, images, the pattern and the fingers."""
+    meta = json.loads((d / meta_name).read_text())
+    img = {k: np.asarray(cv2.imread(str(d / f"{k}.png"), cv2.IMREAD_GRAYSCALE), np.uint8)
            for k in ("view", "background", "pattern_view", "pattern_background")}  # fmt: skip
     pg, f = meta["pattern_geometry"], meta["fingers"]
     pattern = acquire_pattern(img["pattern_view"], img["pattern_background"], FingerGeometry(
@@ -197,6 +199,11 @@ def _live() -> tuple[dict[str, Any], ObjectRegion]:
         pg["opening_m"]))  # fmt: skip
     tip = FingerGeometry(np.array(f["tip_px"]), f["direction_rad"], f["finger_width_px"],
                          f["gap_px"], meta["opening_m"])  # fmt: skip
+    return meta, img, pattern, tip
+
+
+def _live() -> tuple[dict[str, Any], ObjectRegion]:
+    meta, img, pattern, tip = _live_case(DATA, "live_cylinder_small.json")
     return meta, object_region(img["view"], img["background"], pattern, tip)
 
 
@@ -235,16 +242,7 @@ def test_live_square_before_the_arm_column() -> None:
     pattern's rim pixels carry the set-up's background, which the rule judging the
     fingers' outer sides refused (63 %); the fingers' bodies match, and the face is the
     30.4 mm square at the approach's scale."""
-    d = DATA / "square_column"
-    meta = json.loads((d / "meta.json").read_text())
-    img = {k: np.asarray(cv2.imread(str(d / f"{k}.png"), cv2.IMREAD_GRAYSCALE), np.uint8)
-           for k in ("view", "background", "pattern_view", "pattern_background")}  # fmt: skip
-    pg, f = meta["pattern_geometry"], meta["fingers"]
-    pattern = acquire_pattern(img["pattern_view"], img["pattern_background"], FingerGeometry(
-        np.array(pg["tip_px"]), pg["direction_rad"], pg["finger_width_px"], pg["gap_px"],
-        pg["opening_m"]))  # fmt: skip
-    tip = FingerGeometry(np.array(f["tip_px"]), f["direction_rad"], f["finger_width_px"],
-                         f["gap_px"], meta["opening_m"])  # fmt: skip
+    meta, img, pattern, tip = _live_case(DATA / "square_column", "meta.json")
     region = object_region(img["view"], img["background"], pattern, tip)
     px_per_m = meta["q_star_px"] / meta["finger_width_m"]
     assert math.sqrt(region.area_px) == pytest.approx(meta["face_side_m"] * px_per_m, rel=0.05)
