@@ -6,9 +6,10 @@ then brought over the hole by the stereo servo of Section 8, and put back.
 2. The board's holes described, the object grasped, viewed and matched -- as ``inspect``.
 3. The chosen hole must be round (a cuboid's servo, Section 9, is not built yet: refused
    with that reason) and fit the peg.
-4. Up, the head to the assembly view, the plate and the hole measured with the hand away;
-   over the hole's triangulated place high, down to the start height; the servo
-   (:mod:`.assembly_servo`) until the peg's tangent points are on Q*.
+4. Up, over the working space's centre (the arm out of both images), the head to the
+   assembly view, the plate and the hole measured; down over the hole's triangulated
+   place to the start height; the servo (:mod:`.assembly_servo`) until the peg's points
+   are on Q*.
 5. The insertion is not simulated yet (the board's holes are marks): the peg goes back to
    where it was taken, the head as the calibration has it.
 
@@ -27,7 +28,12 @@ from services.controller.jobs.assembly_servo import AssemblyServo, AssemblySpec,
 from services.controller.jobs.assembly_view import board_view, ensure_assembly_calibration
 from services.controller.jobs.context import JobContext
 from services.controller.jobs.grasping import grasper_for
-from services.controller.jobs.inspect import HIGH_M, set_up_and_grasp, view_and_describe
+from services.controller.jobs.inspect import (
+    HIGH_M,
+    put_back_from_high,
+    set_up_and_grasp,
+    view_and_describe,
+)
 from services.controller.jobs.params import (
     Params,
     bool_param,
@@ -38,7 +44,7 @@ from services.controller.jobs.params import (
 )
 from services.controller.jobs.viewing import Viewer
 from vservo import calib
-from vservo.cell import GRASP
+from vservo.cell import GRASP, WORKING_SPACE
 from vservo.errors import ServoError, VservoError
 from vservo.runtime.client import CommandRejected
 from vservo.vision.assembly import TANGENT_RULES
@@ -103,24 +109,22 @@ def job_assemble(ctx: JobContext, params: Params) -> tuple[str, Params]:
                                   float(hole["mean_radius_m"]), float(out["peg_radius_m"]),
                                   bft, quat, spec, v.images_dir)  # type: ignore[arg-type]
             record["assembly"] = servo.record
+            # over the board, high: the arm out of both images (over the objects area its
+            # links hid the plate from the left camera) and the peg above their top rows
+            c.move_to(WORKING_SPACE.centre_base_m, quat)
             moved = board_view(ctx, cal.head_state())
             centre = servo.look(int(moved.done_ns))
-            over = start_tip(centre, bft, HIGH_M - centre[2] + GRASP.height_m, centre[2])
-            c.move_to(over, quat)
             servo.run(start_tip(centre, bft, spec.start_hover_m, centre[2]))
         finally:  # the peg goes back to the table whatever happened
             v.restore_head()
-            try:
+            try:  # up from over the board first
                 tip = np.array(c.arm_state().p_tip_base_m)
                 if tip[2] < HIGH_M:
                     c.move_to([tip[0], tip[1], HIGH_M], quat)
-                c.move_to(plan.above(HIGH_M - GRASP.height_m), quat)
-                c.move_to(plan.above(GRASP.lift_m), quat)
-                back = g.put_back(plan) if bool_param(params, "put_back", True) else ""
             except (CommandRejected, VservoError) as exc:
-                back = f"{type(exc).__name__}: {exc}"
-                g.recover()
-            record["put_back_error"] = back
+                record["up_error"] = f"{type(exc).__name__}: {exc}"
+            record["put_back_error"] = put_back_from_high(
+                ctx, g, plan, bool_param(params, "put_back", True))
     except (CommandRejected, VservoError) as exc:
         record["error"] = f"{type(exc).__name__}: {exc}"
         path = ctx.write_json("assemble.json", record)

@@ -47,7 +47,8 @@ from vservo.handling.viewing import (
 from vservo.runtime.client import CommandRejected
 from vservo.vision.matching import choose_hole
 
-__all__ = ["HIGH_M", "job_inspect", "set_up_and_grasp", "view_and_describe"]
+__all__ = ["HIGH_M", "job_inspect", "put_back_from_high", "set_up_and_grasp",
+           "view_and_describe"]
 
 HIGH_M = 0.38
 """Hand-tip height above the table over the objects area on the way to and from the
@@ -80,6 +81,21 @@ def set_up_and_grasp(ctx: JobContext, v: Viewer, g: Grasper, cal_path: str, para
     return setup, made, holes, plan
 
 
+def put_back_from_high(ctx: JobContext, g: Grasper, plan: GraspPlan, put_back: bool) -> str:
+    """Over the place the object was taken from, high, down to the lift height, set down
+    (unless not ``put_back``); on a failure let go where it is, hand parked. Returns the
+    failure, or ''. A straight joint-space move from the working space down to the table
+    would sweep the hand through the board below the working space."""
+    c, quat = ctx.client, plan.quat_tip_base.tolist()
+    try:
+        c.move_to(plan.above(HIGH_M - GRASP.height_m), quat)
+        c.move_to(plan.above(GRASP.lift_m), quat)
+        return g.put_back(plan) if put_back else ""
+    except (CommandRejected, VservoError) as exc:
+        g.recover()
+        return f"{type(exc).__name__}: {exc}"
+
+
 def _region_record(r: Any) -> dict[str, Any]:
     return {"centre_px": list(r.centre_px), "area_px": r.area_px,
             "equivalent_diameter_px": round(r.equivalent_diameter_px, 2),
@@ -103,7 +119,6 @@ def job_inspect(ctx: JobContext, params: Params) -> tuple[str, Params]:
     retries = int_param(params, "retries", 1, 0, 2)
     v = Viewer(ctx, cal)
     record: dict[str, Any] = {"calibration": cal_path}
-    c = ctx.client
     try:
         setup, made, holes, plan = set_up_and_grasp(ctx, v, g, cal_path, params, record,
                                                     "inspect", retries)  # fmt: skip
@@ -123,14 +138,8 @@ def job_inspect(ctx: JobContext, params: Params) -> tuple[str, Params]:
             # straight joint-space move from the working space down to the table would
             # sweep the hand through the board below the working space.
             # (Not through the park pose: some grasp turns are out of reach there.)
-            try:
-                c.move_to(plan.above(HIGH_M - GRASP.height_m), plan.quat_tip_base.tolist())
-                c.move_to(plan.above(GRASP.lift_m), plan.quat_tip_base.tolist())
-                back = g.put_back(plan) if bool_param(params, "put_back", True) else ""
-            except (CommandRejected, VservoError) as exc:  # let go where it is, hand parked
-                back = f"{type(exc).__name__}: {exc}"
-                g.recover()
-            record["put_back_error"] = back
+            record["put_back_error"] = put_back_from_high(
+                ctx, g, plan, bool_param(params, "put_back", True))
     except (CommandRejected, VservoError) as exc:
         record["error"] = f"{type(exc).__name__}: {exc}"
         path = ctx.write_json("inspect.json", record)
