@@ -14,7 +14,7 @@ then brought over the hole by the stereo servo of Section 8, and put back.
    where it was taken, the head as the calibration has it.
 
 Record: ``assemble.json`` (the inspection's record and ``assembly``: plates, goal, cycles,
-``aligned_ns`` for an evaluation against the truth at that instant).
+``aligned_ns``: the instant an experiment evaluates the alignment at).
 """
 
 from __future__ import annotations
