@@ -59,6 +59,7 @@ def queryables(cell: CellHandle) -> dict[str, m.Message]:
         k.features_measure: m.MeasureRequest(header=h()),
         k.features_acquire_templates: m.AcquireTemplatesRequest(header=h()),
         k.features_spot_reference: m.SpotReferenceRequest(header=h()),
+        k.features_assembly: m.AssemblyRequest(header=h(), action="plate"),
         k.controller_job: m.JobRequest(header=h(), job="tour"),
         **{k.health(s): m.Ping(header=h()) for s in SERVICES},
     }
@@ -95,7 +96,7 @@ def test_nan_target_and_unknown_command_are_refused_by_name(cell: CellHandle) ->
     err = raw_get(cell, k.head_command, msgpack.packb(hc))
     assert "pan_rad" in err.message
     # A well-formed but unknown job and an out-of-range head set-point are refused too.
-    with pytest.raises(RemoteError, match=r"unknown job .dance.; valid names: calibrate, .*grid, .*tour"):
+    with pytest.raises(RemoteError, match=r"unknown job .dance.; valid names: .*calibrate, .*grid, .*tour"):
         cell.client.job("dance")
     from vservo.runtime.client import CommandRejected
 
