@@ -40,7 +40,6 @@ def targets(cell: CellHandle) -> list[tuple[str, type, bool]]:
         (k.features_acquire_templates, m.AcquireTemplatesRequest, True),
         (k.features_spot_reference, m.SpotReferenceRequest, True),
         (k.features_overhead, m.OverheadRequest, True),
-        (k.features_assembly, m.AssemblyRequest, True),
         (k.health("arm_driver"), m.Ping, True),
         (k.arm_stop, m.ArmCommand, False), (k.arm_keepalive, m.Keepalive, False),
         (k.head_state, m.HeadStateMsg, False), (k.stereo_frames, m.StereoFrame, False),
