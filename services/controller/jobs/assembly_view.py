@@ -23,13 +23,14 @@ from protocol.messages import CommandReply, HeadState
 from services.controller.jobs.calibrate import fit_cameras
 from services.controller.jobs.context import JobContext
 from services.controller.jobs.sampling import collect_samples
+from services.controller.jobs.viewing import restore_head
 from vservo import calib
 from vservo.cell import ASSEMBLY_SPACE, FINGERS_DOWN_QUAT
 from vservo.cell.board import BOARD_VIEW
 from vservo.errors import CalibrationError
 
 __all__ = ["ASSEMBLY_CALIBRATION", "GRID", "assembly_calibration_path", "board_view",
-           "calibrate_view", "ensure_assembly_calibration", "restore"]  # fmt: skip
+           "calibrate_view", "ensure_assembly_calibration"]  # fmt: skip
 
 log = logging.getLogger("vservo.controller")
 
@@ -50,12 +51,6 @@ def board_view(ctx: JobContext, head0: HeadState) -> CommandReply:
                            vergence_rad=head0.vergence_rad,
                            focal_length_m=(bv.focal_length_m, bv.focal_length_m),
                            focus_distance_m=(bv.focus_distance_m, bv.focus_distance_m))  # fmt: skip
-
-
-def restore(ctx: JobContext, head0: HeadState) -> None:
-    ctx.client.head(pan_rad=head0.pan_rad, tilt_rad=head0.tilt_rad,
-                    vergence_rad=head0.vergence_rad, focal_length_m=head0.focal_length_m,
-                    focus_distance_m=head0.focus_distance_m)  # fmt: skip
 
 
 GRID = (2, 3, 2)
@@ -83,7 +78,7 @@ def calibrate_view(
         cams, P, _ = fit_cameras(got)
         head = c.head_state()
     finally:
-        restore(ctx, head0)
+        restore_head(ctx, head0)
     out = calib.Calibration(
         cameras=cams,
         head={k: (list(v) if isinstance(v, tuple) else v)

@@ -39,7 +39,7 @@ from vservo.cell.handling import matrix_quat
 from vservo.errors import InspectionError
 from vservo.handling.viewing import ViewAxis, fingers_m_per_px, rotate_about, view_pose
 
-__all__ = ["SETUP_FORMAT", "Setup", "Viewer", "setup_paths"]
+__all__ = ["SETUP_FORMAT", "Setup", "Viewer", "restore_head", "setup_paths"]
 
 log = logging.getLogger("vservo.controller")
 
@@ -102,6 +102,13 @@ class Cycle:
     step: float
 
 
+def restore_head(ctx: JobContext, h: HeadState) -> None:
+    """The head back as ``h`` has it (pan, tilt, vergence, zoom, focus); waits until settled."""
+    ctx.client.head(pan_rad=h.pan_rad, tilt_rad=h.tilt_rad, vergence_rad=h.vergence_rad,
+                    focal_length_m=h.focal_length_m,
+                    focus_distance_m=h.focus_distance_m)  # fmt: skip
+
+
 class Viewer:
     """The inspection's motions and views for one job."""
 
@@ -154,10 +161,7 @@ class Viewer:
             focus_distance_m=self._pair(self.axis.distance(face_base_m), h.focus_distance_m))
 
     def restore_head(self) -> None:
-        h = self.head0
-        self.ctx.client.head(pan_rad=h.pan_rad, tilt_rad=h.tilt_rad, vergence_rad=h.vergence_rad,
-                             focal_length_m=h.focal_length_m,
-                             focus_distance_m=h.focus_distance_m)  # fmt: skip
+        restore_head(self.ctx, self.head0)
 
     # ------------------------------------------------------------ arm
 
